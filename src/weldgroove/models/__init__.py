@@ -1,0 +1,1 @@
+"""Shipped pretrained models (ONNX + model card JSON)."""

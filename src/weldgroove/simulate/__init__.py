@@ -1,0 +1,1 @@
+"""Synthetic scanning: scenes, ray casting, noise, scan plans and dataset generation."""
