@@ -1,9 +1,160 @@
-"""Subcommands of this area (see cli/__init__.py)."""
+"""``weldgroove train``, ``weldgroove export`` and ``weldgroove model-info`` (the network, issue 3).
+
+torch is imported inside the commands, so ``weldgroove --help`` stays fast and ``model-info`` runs
+without it.
+"""
 
 from __future__ import annotations
 
+import json
+import shlex
+import sys
+from enum import Enum
+from pathlib import Path
+
 import typer
+
+from ._common import UserError, user_errors
+
+
+class Labels(str, Enum):
+    geometric = "geometric"
+    derivative = "derivative"
+
+
+class Which(str, Enum):
+    best = "best"
+    last = "last"
+
+
+def _command_line() -> str:
+    return shlex.join(["weldgroove", *sys.argv[1:]])
+
+
+def train(
+    data: Path = typer.Option(..., "--data", help="Training dataset (HDF5, schema v1)."),
+    out: Path = typer.Option(..., "--out", help="Run directory (checkpoints, log.csv)."),
+    epochs: int = typer.Option(..., "--epochs", min=1, help="Number of epochs."),
+    labels: Labels = typer.Option(Labels.geometric, "--labels", help="Label source."),
+    batch_size: int = typer.Option(256, "--batch-size", min=2),
+    lr: float = typer.Option(1e-3, "--lr", help="Initial Adam learning rate."),
+    lr_step: int | None = typer.Option(
+        None, "--lr-step", min=1, help="Halve the LR every N epochs (default: epochs / 6)."
+    ),
+    seed: int = typer.Option(0, "--seed"),
+    workers: int = typer.Option(0, "--workers", min=0, help="Loader processes for augmentation."),
+    threads: int = typer.Option(2, "--threads", min=1, help="torch intra-op threads."),
+    val_fraction: float = typer.Option(0.1, "--val-fraction", min=0.001, max=0.9),
+    max_profiles: int | None = typer.Option(None, "--max-profiles", min=2),
+    augment: bool = typer.Option(True, "--augment/--no-augment", help="On-the-fly augmentation."),
+    resume: bool = typer.Option(False, "--resume", help="Continue RUN_DIR/checkpoint.pt."),
+    progress: bool = typer.Option(True, "--progress/--no-progress"),
+) -> None:
+    """Train the Table I network on a dataset file.
+
+    Example: weldgroove train --data data/tjoint-train.h5 --out runs/tjoint-v1 --epochs 120
+    """
+    with user_errors():
+        from ..model.train import TrainArgs
+        from ..model.train import train as run_training
+
+        if not resume and not data.exists():
+            raise UserError(f"no dataset file {data}")
+        try:
+            args = TrainArgs(
+                data=str(data),
+                out=str(out),
+                epochs=epochs,
+                labels=labels.value,
+                batch_size=batch_size,
+                lr=lr,
+                lr_step=lr_step,
+                seed=seed,
+                workers=workers,
+                threads=threads,
+                val_fraction=val_fraction,
+                max_profiles=max_profiles,
+                augment=augment,
+                resume=resume,
+                command=_command_line(),
+            )
+            result = run_training(args, progress=progress)
+        except (ValueError, FileExistsError) as exc:
+            raise UserError(str(exc)) from exc
+        typer.echo(
+            f"done: best validation error {result['best_val_mm']:.4f} mm at epoch "
+            f"{result['best_epoch']}; {out}/best.pt"
+        )
+
+
+def export(
+    run: Path = typer.Argument(..., help="Training run directory (or a checkpoint file)."),
+    out: Path = typer.Option(..., "--out", help="ONNX file to write; the card goes beside it."),
+    test_data: Path | None = typer.Option(
+        None, "--test-data", help="Held-out dataset for the card's metrics."
+    ),
+    test_labels: Labels = typer.Option(Labels.geometric, "--test-labels"),
+    checkpoint: Which = typer.Option(Which.best, "--checkpoint", help="Which checkpoint."),
+    max_test_profiles: int | None = typer.Option(None, "--max-test-profiles", min=1),
+) -> None:
+    """Export a trained run to ONNX and write its model card (with held-out metrics).
+
+    Example: weldgroove export runs/tjoint-v1 --out src/weldgroove/models/tjoint-v1.onnx
+    --test-data data/tjoint-test.h5
+    """
+    with user_errors():
+        from ..model.export import export_run
+        from ..model.metrics import format_table
+
+        if not run.exists():
+            raise UserError(f"no run directory or checkpoint {run}")
+        if out.suffix != ".onnx":
+            raise UserError(f"--out must name a .onnx file, got {out}")
+        try:
+            card = export_run(
+                run,
+                out,
+                test_data=test_data,
+                test_labels=test_labels.value,
+                which=checkpoint.value,
+                command=_command_line(),
+                max_test_profiles=max_test_profiles,
+            )
+        except ValueError as exc:
+            raise UserError(str(exc)) from exc
+        typer.echo(f"wrote {out} ({card.onnx_bytes} bytes) and {out.with_suffix('.json')}")
+        if card.metrics:
+            typer.echo(format_table(card.metrics))
+
+
+def model_info(
+    name: str = typer.Argument(..., help="Shipped model name (tjoint-v1) or path to NAME.onnx."),
+    as_json: bool = typer.Option(False, "--json", help="Print the whole model card."),
+) -> None:
+    """Verify a model (hash, graph vs card) and print its card's key facts.
+
+    Example: weldgroove model-info tjoint-v1
+    """
+    with user_errors():
+        from ..model.export import card_summary
+        from ..model.metrics import format_table
+        from ..model.runtime import ModelError, OnnxGrooveModel
+
+        try:
+            model = OnnxGrooveModel.load(name, warmup=1)
+        except ModelError as exc:
+            raise UserError(str(exc)) from exc
+        if as_json:
+            typer.echo(json.dumps(model.card.model_dump(mode="json"), indent=2))
+            return
+        for key, value in card_summary(model.card).items():
+            typer.echo(f"{key:>18}: {value}")
+        if model.card.metrics:
+            typer.echo(format_table(model.card.metrics))
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to ``app``."""
+    app.command("train")(train)
+    app.command("export")(export)
+    app.command("model-info")(model_info)

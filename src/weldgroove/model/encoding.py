@@ -1,0 +1,270 @@
+"""Input encoding: a scanner profile (M points, NaN = invalid) to the network's (3, 128) input.
+
+Pure numpy and vectorised over profiles; it runs on the real-time path at batch 1.
+
+The encoding, step by step (all constants are fields of :class:`EncodingConfig` and go into the
+model card, so inference reproduces training exactly):
+
+1. **Bins by column.** Column ``j`` of ``M`` falls into bin ``floor(j * L / M)`` (``L = 128``): 5
+   columns a bin for the 640-point scanCONTROL 26xx, 8, 10 and 16 for 1024, 1280 and 2048 points.
+   Binning by column (not by x) keeps steep groove walls, whose points crowd into a few x-intervals.
+2. **Valid mean per bin.** Each bin holds the mean [x, z] of its valid points and the fraction of its
+   columns that are valid (the third channel). A bin without valid points takes [x, z] linearly
+   interpolated between its nearest valid neighbours (the nearest one at the ends); its validity
+   stays 0, so the network sees the gap.
+3. **Frame.** The frame's centre ``c`` is the median of the valid points' x and of their z (a
+   robust centre: a few spikes or ghosts do not move it); its scale ``s`` is a fixed length in mm.
+   The channels are ``(x - c_x) / s``, ``(z - c_z) / s`` and the validity fraction. Standoff and
+   lateral offset therefore do not change the input at all: translating a profile translates ``c``.
+4. **Outputs.** The network predicts ``(p - c) / s`` for each feature point ``p``; :func:`decode`
+   returns ``c + s * y`` in mm, the exact inverse of :func:`encode_points`.
+
+A profile with fewer than ``min_valid_bins`` bins holding a valid point cannot be encoded: its
+frame is marked invalid, its input is all zeros and :func:`decode` returns NaN rows for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+CHANNELS = ("x", "z", "valid")
+"""Names of the input channels, in order."""
+
+
+@dataclass(frozen=True)
+class EncodingConfig:
+    """The constants of the input encoding (written into checkpoints and model cards).
+
+    Parameters
+    ----------
+    length : int
+        Number of bins, the network's sequence length (Table I: 128).
+    scale_mm : float
+        Fixed length that divides centred coordinates, mm.
+    min_valid_bins : int
+        Fewest bins with a valid point for a profile to be encoded; fewer gives NaN outputs.
+    centre : str
+        How the frame's centre is found; only ``"median"`` (of valid x and of valid z) is defined.
+    binning : str
+        How columns map to bins; only ``"column"`` (``floor(j * length / M)``) is defined.
+    """
+
+    length: int = 128
+    scale_mm: float = 20.0
+    min_valid_bins: int = 16
+    centre: str = "median"
+    binning: str = "column"
+    channels: tuple[str, ...] = field(default=CHANNELS)
+
+    def __post_init__(self) -> None:
+        if self.length < 8:
+            raise ValueError(f"length must be at least 8, got {self.length}")
+        if not self.scale_mm > 0:
+            raise ValueError(f"scale_mm must be positive, got {self.scale_mm}")
+        if not 1 <= self.min_valid_bins <= self.length:
+            raise ValueError(
+                f"min_valid_bins must be in [1, length={self.length}], got {self.min_valid_bins}"
+            )
+        if self.centre != "median":
+            raise ValueError(f"unknown centre {self.centre!r}; only 'median' is defined")
+        if self.binning != "column":
+            raise ValueError(f"unknown binning {self.binning!r}; only 'column' is defined")
+        if tuple(self.channels) != CHANNELS:
+            raise ValueError(f"channels must be {CHANNELS}, got {tuple(self.channels)}")
+
+    @property
+    def in_channels(self) -> int:
+        return len(self.channels)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["channels"] = list(self.channels)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EncodingConfig:
+        d = dict(d)
+        if "channels" in d:
+            d["channels"] = tuple(d["channels"])
+        return cls(**d)
+
+
+DEFAULT_ENCODING = EncodingConfig()
+
+
+@dataclass(frozen=True)
+class Frames:
+    """Where each encoded profile's normalised frame sits in the sensor frame.
+
+    Attributes
+    ----------
+    centre : ndarray, shape (N, 2)
+        [x, z] of each frame's origin, mm (NaN where ``ok`` is False).
+    scale : float
+        The frame's unit, mm.
+    ok : ndarray of bool, shape (N,)
+        False for a profile with too few valid points; its outputs decode to NaN.
+    """
+
+    centre: np.ndarray
+    scale: float
+    ok: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.ok)
+
+
+def _as_batch(profiles: np.ndarray) -> np.ndarray:
+    p = np.asarray(profiles, dtype=np.float64)
+    if p.ndim == 2:
+        p = p[None]
+    if p.ndim != 3 or p.shape[2] != 2:
+        raise ValueError(f"profiles must be (M, 2) or (N, M, 2), got shape {np.shape(profiles)}")
+    return p
+
+
+def encode(
+    profiles: np.ndarray, config: EncodingConfig = DEFAULT_ENCODING
+) -> tuple[np.ndarray, Frames]:
+    """Encode profiles for the network.
+
+    Parameters
+    ----------
+    profiles : ndarray, shape (N, M, 2) or (M, 2)
+        [x, z] in mm in column order, NaN (in either column) = invalid. Any M ≥ ``config.length``
+        (128) works.
+    config : EncodingConfig
+        The encoding's constants.
+
+    Returns
+    -------
+    x : ndarray of float32, shape (N, 3, length)
+        Channels x, z (centred, divided by ``scale_mm``) and the validity fraction per bin.
+    frames : Frames
+        The per-profile centre for :func:`decode`; ``ok`` is False (and x all zeros) for profiles
+        with fewer than ``min_valid_bins`` bins holding a valid point.
+
+    Examples
+    --------
+    >>> p = np.stack([np.linspace(-50, 50, 640), np.full(640, 250.0)], axis=1)
+    >>> x, frames = encode(p)
+    >>> x.shape, frames.centre.round(6).tolist()
+    ((1, 3, 128), [[0.0, 250.0]])
+    """
+    p = _as_batch(profiles)
+    n, m, _ = p.shape
+    length = config.length
+    if m < length:
+        raise ValueError(f"profiles need at least {length} points (columns), got {m}")
+    valid = ~(np.isnan(p[..., 0]) | np.isnan(p[..., 1]))  # (N, M)
+    n_valid = valid.sum(axis=1)
+
+    # Robust centre: the median of the valid x and of the valid z. Sorting with invalid points
+    # set to +inf puts the valid ones first, so the median sits at (n_valid - 1) // 2, n_valid // 2.
+    srt = np.sort(np.where(valid[..., None], p, np.inf), axis=1)
+    rows = np.arange(n)
+    lo = srt[rows, np.maximum(n_valid - 1, 0) // 2]
+    hi = srt[rows, np.minimum(n_valid // 2, m - 1)]
+    centre = 0.5 * (lo + hi)  # (N, 2)
+    centre[n_valid == 0] = np.nan
+
+    # Sums over each bin's columns; rel is 0 at invalid points so they add nothing.
+    starts, cols_per_bin = _bin_layout(m, length)
+    rel = np.where(valid[..., None], p - np.nan_to_num(centre)[:, None, :], 0.0)
+    sums = np.add.reduceat(rel, starts, axis=1)  # (N, L, 2)
+    count = np.add.reduceat(valid.astype(np.float64), starts, axis=1)  # (N, L)
+    has = count > 0
+    means = _fill_gaps(sums / np.maximum(count, 1.0)[..., None], has)  # (N, L, 2)
+
+    ok = has.sum(axis=1) >= config.min_valid_bins
+    x = np.empty((n, 3, length), dtype=np.float32)
+    x[:, :2] = means.transpose(0, 2, 1) * (1.0 / config.scale_mm)
+    x[:, 2] = count / cols_per_bin
+    x[~ok] = 0.0
+    centre[~ok] = np.nan
+    return x, Frames(centre=centre, scale=float(config.scale_mm), ok=ok)
+
+
+@lru_cache(maxsize=16)
+def _bin_layout(m: int, length: int) -> tuple[np.ndarray, np.ndarray]:
+    """First column of each bin and the number of columns per bin, for M columns in L bins."""
+    col_bin = (np.arange(m) * length) // m
+    starts = np.searchsorted(col_bin, np.arange(length))
+    counts = np.bincount(col_bin, minlength=length).astype(np.float64)
+    starts.flags.writeable = False
+    counts.flags.writeable = False
+    return starts, counts
+
+
+def _fill_gaps(values: np.ndarray, has: np.ndarray) -> np.ndarray:
+    """Fill empty bins of ``values`` (N, L, C) where ``has`` (N, L) is False: linear interpolation
+    between the nearest filled bins, the nearest filled value at the ends. Vectorised over rows:
+    each bin's previous and next filled bin come from running maxima / minima of their indices.
+    Rows without any filled bin are left as they are (the caller zeroes them)."""
+    if has.all():
+        return values
+    n, length = has.shape
+    idx = np.arange(length)
+    prev = np.maximum.accumulate(np.where(has, idx, -1), axis=1)
+    nxt = np.minimum.accumulate(np.where(has, idx, length)[:, ::-1], axis=1)[:, ::-1]
+    prev = np.where(prev < 0, nxt, prev)
+    nxt = np.where(nxt >= length, prev, nxt)
+    prev = np.minimum(prev, length - 1)
+    nxt = np.minimum(nxt, length - 1)
+    span = nxt - prev
+    t = np.where(span > 0, (idx - prev) / np.maximum(span, 1), 0.0)[..., None]
+    rows = np.arange(n)[:, None]
+    v0 = values[rows, prev]
+    v1 = values[rows, nxt]
+    return np.where(has[..., None], values, v0 + t * (v1 - v0))
+
+
+def encode_points(points: np.ndarray, frames: Frames) -> np.ndarray:
+    """Feature points in mm to the network's normalised targets (the inverse of :func:`decode`).
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, K, 2)
+        [x, z] per point, mm, sensor frame.
+    frames : Frames
+        From :func:`encode` on the same profiles.
+
+    Returns
+    -------
+    ndarray of float64, shape (N, 2K)
+        ``[(x1 - c_x) / s, (z1 - c_z) / s, …]``; NaN rows where ``frames.ok`` is False.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 3 or pts.shape[2] != 2 or len(pts) != len(frames):
+        raise ValueError(
+            f"points must be (N={len(frames)}, K, 2) to match the frames, got {pts.shape}"
+        )
+    y = (pts - frames.centre[:, None, :]) / frames.scale
+    return y.reshape(len(pts), -1)
+
+
+def decode(y: np.ndarray, frames: Frames) -> np.ndarray:
+    """Network outputs to feature points in mm, sensor frame.
+
+    Parameters
+    ----------
+    y : ndarray, shape (N, 2K)
+        Network outputs ``[x1, z1, x2, z2, …]`` in normalised units.
+    frames : Frames
+        From :func:`encode` on the same profiles.
+
+    Returns
+    -------
+    ndarray of float64, shape (N, K, 2)
+        ``centre + scale * y`` per point, mm; NaN rows where ``frames.ok`` is False.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    if y.ndim != 2 or y.shape[1] % 2 or len(y) != len(frames):
+        raise ValueError(f"y must be (N={len(frames)}, 2K), got shape {y.shape}")
+    pts = frames.centre[:, None, :] + frames.scale * y.reshape(len(y), -1, 2)
+    pts[~frames.ok] = np.nan
+    return pts

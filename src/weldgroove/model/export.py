@@ -1,0 +1,205 @@
+"""Export a trained network to ONNX with its model card, and measure it on held-out data.
+
+The ONNX graph maps the encoded input ``x`` (N, 3, 128) float32 to ``y`` (N, 2K) in normalised
+units, with a dynamic batch axis; the input encoding and its inverse stay in numpy
+(``encoding.py``) and their constants go into the card. Held-out metrics are measured through
+:class:`weldgroove.model.runtime.OnnxGrooveModel`, i.e. along exactly the path inference takes.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import logging
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from .. import __version__
+from .card import ModelCard, TensorSpec, sha256_file, write_card
+from .data import load_training_data, plain
+from .encoding import EncodingConfig, encode
+from .metrics import point_errors, summarize
+from .network import GrooveCNN
+from .train import BEST, CHECKPOINT, build_model, load_checkpoint, predict_normalised
+
+INPUT_NAME = "x"
+OUTPUT_NAME = "y"
+
+
+def export_onnx(model: GrooveCNN, path: str | Path, length: int = 128) -> int:
+    """Write ``model`` (eval mode) as ONNX with a dynamic batch axis; returns the opset.
+
+    Uses the dynamo exporter (``torch.onnx.export(..., dynamo=True)``, needs onnxscript); the
+    weights are stored inside the file (no external data).
+    """
+    model = model.eval()
+    x = torch.zeros(2, model.in_channels, length)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # The exporter logs and warns at length about its passes; keep the command's output readable.
+    logging.getLogger("torch.onnx").setLevel(logging.ERROR)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        program = torch.onnx.export(
+            model,
+            (x,),
+            str(path),
+            dynamo=True,
+            dynamic_shapes={"x": {0: torch.export.Dim("batch")}},
+            input_names=[INPUT_NAME],
+            output_names=[OUTPUT_NAME],
+            external_data=False,
+            verbose=False,
+        )
+    opset = None
+    if program is not None and getattr(program, "model", None) is not None:
+        opset = program.model.opset_imports.get("", None)
+    return int(opset) if opset is not None else 0
+
+
+def resolve_checkpoint(run: str | Path, which: str = "best") -> Path:
+    """The checkpoint file of a run directory (``best.pt`` or ``checkpoint.pt``), or ``run`` itself
+    if it is a file."""
+    run = Path(run)
+    if run.is_file():
+        return run
+    name = {"best": BEST, "last": CHECKPOINT}.get(which)
+    if name is None:
+        raise ValueError(f"checkpoint must be 'best' or 'last', got {which!r}")
+    path = run / name
+    if not path.exists():
+        raise FileNotFoundError(f"{run}: no {name} (is this a training run directory?)")
+    return path
+
+
+def export_run(
+    run: str | Path,
+    out: str | Path,
+    test_data: str | Path | None = None,
+    test_labels: str = "geometric",
+    which: str = "best",
+    command: str = "",
+    max_test_profiles: int | None = None,
+) -> ModelCard:
+    """Export a training run to ``out`` (``NAME.onnx``) and write ``NAME.json`` beside it.
+
+    Parameters
+    ----------
+    run : str or Path
+        Run directory (or a checkpoint file).
+    out : str or Path
+        The ONNX file to write; its stem is the model's name.
+    test_data : str or Path, optional
+        Held-out dataset file; its metrics go into the card.
+    test_labels : {"geometric", "derivative"}
+        Labels of the test data to measure against.
+    which : {"best", "last"}
+        Which checkpoint of the run.
+    command : str
+        The export command line, recorded in the card.
+    max_test_profiles : int, optional
+        Use only the first this many test profiles.
+
+    Returns
+    -------
+    ModelCard
+        The card written beside the ONNX file.
+    """
+    from .runtime import OnnxGrooveModel
+
+    ckpt_path = resolve_checkpoint(run, which)
+    ckpt = load_checkpoint(ckpt_path)
+    model = build_model(ckpt)
+    enc = EncodingConfig.from_dict(ckpt["encoding"])
+    out = Path(out)
+    opset = export_onnx(model, out, enc.length)
+
+    k = int(ckpt["num_points"])
+    args = ckpt["args"]
+    history = ckpt.get("history", [])
+    card = ModelCard(
+        name=out.stem,
+        groove_type=ckpt["groove_type"],
+        point_names=list(ckpt["point_names"]),
+        inner=list(ckpt["inner"]),
+        onnx_file=out.name,
+        onnx_sha256=sha256_file(out),
+        onnx_bytes=out.stat().st_size,
+        opset=opset or None,
+        encoding=enc.to_dict(),
+        input=TensorSpec(name=INPUT_NAME, shape=[None, enc.in_channels, enc.length]),
+        output=TensorSpec(name=OUTPUT_NAME, shape=[None, 2 * k]),
+        training={
+            "command": args.get("command", ""),
+            "args": args,
+            "data": ckpt["data"],
+            "augmentation": ckpt.get("augmentation"),
+            "checkpoint": which,
+            "epochs_run": int(ckpt["epoch"]) + 1,
+            "best_epoch": int(ckpt["best_epoch"]),
+            "best_val_mean_mm": float(ckpt["best_val_mm"]),
+            "val_at_checkpoint": ckpt.get("val"),
+            "train_seconds": float(ckpt.get("train_seconds", 0.0)),
+            "last_log_row": history[-1] if history else None,
+            "torch_version": ckpt.get("torch_version"),
+            "parameters": sum(p.numel() for p in model.parameters()),
+        },
+        metrics=None,
+        export_command=command or None,
+        package_version=__version__,
+        created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    )
+    card_path = out.with_suffix(".json")
+    write_card(card, card_path)
+
+    onnx_model = OnnxGrooveModel.load(out)
+    if test_data is not None:
+        data = load_training_data(test_data, test_labels, max_test_profiles)  # type: ignore[arg-type]
+        if data.groove_type != card.groove_type:
+            raise ValueError(
+                f"{test_data}: groove type {data.groove_type!r}, the model is for "
+                f"{card.groove_type!r}"
+            )
+        pred = onnx_model.predict(data.profiles)
+        summary = summarize(point_errors(pred, data.labels), card.point_names, card.inner)
+        # Parity of the shipped ONNX graph with the torch weights it came from, in mm.
+        x, frames = encode(data.profiles[:512], enc)
+        torch_y = predict_normalised(model, x)
+        onnx_y = onnx_model.run_encoded(x)
+        parity = float(np.nanmax(np.abs(torch_y - onnx_y)[frames.ok])) * enc.scale_mm
+        card.metrics = plain(
+            {
+                "test_data": {
+                    "path": str(test_data),
+                    "labels": test_labels,
+                    "n_profiles": len(data),
+                    "groove_type": data.groove_type,
+                    "config": data.source.get("config"),
+                    "dataset_version": data.source.get("dataset_version"),
+                },
+                "method": "cnn-only (encoding + ONNX network + decoding, no corner correction)",
+                **summary,
+                "onnx_vs_torch_max_abs_mm": parity,
+            }
+        )
+        write_card(card, card_path)
+    return card
+
+
+def card_summary(card: ModelCard) -> dict[str, Any]:
+    """The card's key facts for a one-screen print (``weldgroove model-info``)."""
+    m = card.metrics or {}
+    return {
+        "name": card.name,
+        "groove_type": card.groove_type,
+        "points": ", ".join(card.point_names),
+        "onnx": f"{card.onnx_file} ({card.onnx_bytes} bytes, sha256 {card.onnx_sha256[:12]}…)",
+        "training data": card.training.get("data", {}).get("path"),
+        "profiles": card.training.get("data", {}).get("n_profiles"),
+        "epochs": card.training.get("epochs_run"),
+        "inner mean (mm)": m.get("inner_mean_mm"),
+        "all mean (mm)": m.get("all_mean_mm"),
+    }
