@@ -1,0 +1,128 @@
+"""Input validation and index bookkeeping shared by the baseline extractors.
+
+A profile is an (M, 2) array of [x, z] in mm, NaN for an invalid point (DESIGN.md). The baselines
+work on the valid points only, in scanner column order, and keep every point's original column
+index so that contiguity tests and the noise mask refer to the input's columns.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..features import GrooveFeatures, Status, failed
+
+
+@dataclass(frozen=True)
+class ValidPoints:
+    """The valid points of one profile.
+
+    Attributes
+    ----------
+    points : ndarray, shape (n, 2)
+        Valid [x, z] points in column order, mm.
+    index : ndarray of int, shape (n,)
+        Column index of each valid point in the input profile.
+    num_samples : int
+        M, the number of columns of the input profile.
+    """
+
+    points: np.ndarray
+    index: np.ndarray
+    num_samples: int
+
+
+def validate_profile(profile: object) -> tuple[ValidPoints | None, str]:
+    """Check a profile and return its valid points, or ``None`` and the reason.
+
+    Parameters
+    ----------
+    profile : array_like, shape (M, 2)
+        [x, z] per column, mm; NaN or ±inf marks an invalid point (a point is invalid when either
+        coordinate is).
+
+    Returns
+    -------
+    valid : ValidPoints or None
+        None when the input is not a numeric (M, 2) array with M ≥ 1 or holds no valid point.
+    reason : str
+        Why ``valid`` is None; empty otherwise.
+    """
+    try:
+        arr = np.asarray(profile)
+    except Exception as exc:  # ragged sequences and the like: report, never raise
+        return None, f"profile is not an array: {exc}"
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
+    ):
+        return None, f"profile must hold real numbers, got dtype {arr.dtype}"
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        return None, f"profile must have shape (M, 2), got {arr.shape}"
+    if arr.shape[0] == 0:
+        return None, "profile is empty (M = 0)"
+    arr = arr.astype(float, copy=False)
+    ok = np.isfinite(arr).all(axis=1)
+    if not ok.any():
+        return None, f"profile has no valid point (all {arr.shape[0]} are NaN or inf)"
+    idx = np.flatnonzero(ok)
+    return ValidPoints(points=arr[idx].copy(), index=idx, num_samples=arr.shape[0]), ""
+
+
+def num_samples_of(profile: object) -> int:
+    """M for the noise mask of a failed result: the row count if it can be read, else 0."""
+    try:
+        shape = np.shape(profile)
+    except Exception:
+        return 0
+    return int(shape[0]) if len(shape) >= 1 else 0
+
+
+def invalid_result(
+    profile: object, groove_type: str, num_points: int, method: str, reason: str, t0: float
+) -> GrooveFeatures:
+    """``invalid_input`` result for a profile that could not be validated."""
+    return failed(
+        Status.INVALID_INPUT,
+        groove_type,
+        num_points,
+        num_samples_of(profile),
+        method,
+        reason,
+        {"total": (time.perf_counter() - t0) * 1e3},
+    )
+
+
+@contextmanager
+def stage(timings: dict[str, float], name: str) -> Iterator[None]:
+    """Add the wall time of the ``with`` body to ``timings[name]``, in milliseconds."""
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
+
+
+def split_runs(points: np.ndarray, gap: float) -> np.ndarray:
+    """Run label of each point: consecutive points share a run when they are at most ``gap`` (mm)
+    apart (reference §3.2, step 3).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 2)
+        Points in column order, mm.
+    gap : float
+        Contiguity gap g_gap, mm.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+        Run labels 0, 1, … in profile order.
+    """
+    if len(points) == 0:
+        return np.zeros(0, dtype=int)
+    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return np.concatenate([[0], np.cumsum(step > gap)])
