@@ -1,0 +1,127 @@
+"""Turn one rendered scanner step (render, ideal image, position EXR) into profiles.
+
+Pure numpy / OpenCV / OpenEXR (no bpy): this runs in the main process on a worker's output files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ...sensor import ScannerSpec
+from ...stripe import (
+    PinholeCamera,
+    StripeParams,
+    extract_stripe,
+    lookup_positions,
+    points_to_profile,
+    triangulate,
+    world_to_sensor,
+)
+from .exr import read_position_exr
+
+__all__ = ["FrameProfiles", "profiles_from_files"]
+
+
+@dataclass(frozen=True)
+class FrameProfiles:
+    """The profiles of one rendered scanner step.
+
+    Attributes
+    ----------
+    profile : ndarray, shape (M, 2)
+        From the rendered image through the Position pass (the paper's route), quantised, NaN =
+        invalid.
+    profile_tri : ndarray, shape (M, 2)
+        From the rendered image by triangulation (camera ray ∩ laser plane, what a real sensor
+        reports: a reflection becomes a ghost behind the mirroring wall), quantised.
+    ideal : ndarray, shape (M, 2)
+        From the ideal image through the Position pass, not quantised.
+    rows, rows_ideal : ndarray, shape (W,)
+        Sub-pixel stripe centre per image column in the render and in the ideal image.
+    weight : ndarray, shape (W,)
+        Stripe moment 0 per image column of the render.
+    offplane : ndarray, shape (W,)
+        |y| in the sensor frame of the surface point under each render centre, mm: 0 for a lit
+        point seen directly, large for a reflection.
+    saturated : float
+        Fraction of the render's stripe pixels with the red channel at 255.
+    """
+
+    profile: np.ndarray = field(repr=False)
+    profile_tri: np.ndarray = field(repr=False)
+    ideal: np.ndarray = field(repr=False)
+    rows: np.ndarray = field(repr=False)
+    rows_ideal: np.ndarray = field(repr=False)
+    weight: np.ndarray = field(repr=False)
+    offplane: np.ndarray = field(repr=False)
+    saturated: float
+
+
+def _imread(path: Path, flags: int) -> np.ndarray:
+    img = cv2.imread(str(path), flags)
+    if img is None:
+        raise FileNotFoundError(f"{path}: cannot read the image")
+    return img
+
+
+def profiles_from_files(
+    prefix: str | Path,
+    T_world_sensor: np.ndarray,
+    spec: ScannerSpec,
+    camera: PinholeCamera,
+    params: StripeParams | None = None,
+    max_gap: float = 2.0,
+) -> FrameProfiles:
+    """Extract the profiles of one scanner step from ``{prefix}_render.png``, ``_ideal.png``, ``.exr``.
+
+    Parameters
+    ----------
+    prefix : str or Path
+        The worker's output prefix.
+    T_world_sensor : ndarray, shape (4, 4)
+    spec : ScannerSpec
+    camera : PinholeCamera
+        The scanner camera the frame was rendered with (``camera.scanner_camera``).
+    params : StripeParams, optional
+        Stripe extraction of the render (the ideal image uses the same threshold and mode).
+    max_gap : float
+        Longest gap between neighbouring image points that ``points_to_profile`` bridges, mm.
+
+    Returns
+    -------
+    FrameProfiles
+    """
+    prefix = Path(prefix)
+    p = params or StripeParams()
+    render = _imread(prefix.with_name(prefix.name + "_render.png"), cv2.IMREAD_COLOR)
+    ideal = _imread(prefix.with_name(prefix.name + "_ideal.png"), cv2.IMREAD_UNCHANGED)
+    if ideal.ndim == 3:
+        ideal = ideal[..., 0]
+    pp = read_position_exr(prefix.with_name(prefix.name + ".exr"))
+    rows, weight = extract_stripe(render, p)
+    rows_i, weight_i = extract_stripe(ideal, p)
+    pw = lookup_positions(pp.position, rows, pp.valid)
+    ps = world_to_sensor(pw, T_world_sensor)
+    pw_i = lookup_positions(pp.position, rows_i, pp.valid)
+    ps_i = world_to_sensor(pw_i, T_world_sensor)
+    prof = spec.quantise(points_to_profile(ps, spec, weight, max_gap))
+    prof_tri = spec.quantise(points_to_profile(triangulate(rows, camera), spec, weight, max_gap))
+    prof_i = points_to_profile(ps_i, spec, weight_i, max_gap)
+    stripe = extract_stripe(render, StripeParams(mode="all", threshold=p.threshold))[1] > 0
+    red = render[..., 2]
+    n_stripe = max(int(np.count_nonzero(red[:, stripe] > p.threshold)), 1)
+    sat = float(np.count_nonzero(red[:, stripe] >= 255)) / n_stripe
+    return FrameProfiles(
+        profile=prof,
+        profile_tri=prof_tri,
+        ideal=prof_i,
+        rows=rows,
+        rows_ideal=rows_i,
+        weight=weight,
+        offplane=np.abs(ps[:, 1]),
+        saturated=sat,
+    )
