@@ -3,8 +3,8 @@
 This is what a laser line scanner does inside, written for anyone with raw camera images (the
 Blender backend uses it on its renders). The steps follow the paper (III-A2):
 
-1. ``stripe_intensity``: BGR → HSV, median filter, red mask (two hue bands), closing then opening
-   of the mask, grayscale of the masked image.
+1. ``stripe_intensity``: median filter, HSV, red mask (two hue bands), closing then opening of
+   the mask, grayscale of the masked image (the weights come from the unfiltered image).
 2. ``grey_gravity``: the intensity-weighted centre of the stripe in each column, sub-pixel
    (``tjoint_geometry.md`` §9). ``mode="peak"`` keeps only the run of bright rows around the
    column's maximum, like a scanner set to report the strongest reflection; ``mode="all"`` weighs
@@ -129,14 +129,16 @@ def red_mask(image_bgr: np.ndarray, params: StripeParams | None = None) -> np.nd
     Returns
     -------
     mask : ndarray of uint8, shape (H, W)
-        255 on the stripe, 0 elsewhere, after the median filter, the hue/saturation/value test,
-        the closing and the opening.
+        255 on the stripe, 0 elsewhere, after the median filter (on BGR), the
+        hue/saturation/value test, the closing and the opening.
     """
     p = params or StripeParams()
     img = _as_bgr8(image_bgr)
-    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    # The median runs on BGR, before the HSV conversion: a per-channel median of hue values mixes
+    # red's 179 and 0 (hue wraps round at red) with the background's hue and drops the stripe.
     if p.median_ksize > 1:
-        hsv = cv2.medianBlur(hsv, p.median_ksize)
+        img = cv2.medianBlur(img, p.median_ksize)
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
     mask = np.zeros(img.shape[:2], np.uint8)
     for lo, hi in p.hue_bands:
         band = cv2.inRange(
