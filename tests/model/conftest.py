@@ -55,3 +55,9 @@ def synthetic_grooves(
 def grooves() -> tuple[np.ndarray, np.ndarray]:
     """400 synthetic V-groove profiles (640 points) and their labels, seed 7."""
     return synthetic_grooves(400, np.random.default_rng(7))
+
+
+@pytest.fixture(scope="session")
+def make_grooves():
+    """The generator itself: ``make_grooves(n, rng, m=None)``."""
+    return synthetic_grooves

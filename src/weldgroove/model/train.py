@@ -137,7 +137,7 @@ def euclidean_loss(pred: torch.Tensor, target: torch.Tensor, scale_mm: float) ->
     the gradient finite at a perfect prediction.
     """
     d = (pred - target).reshape(len(pred), -1, 2)
-    return scale_mm * torch.sqrt(d.square().sum(dim=2) + 1e-12).mean()
+    return scale_mm * torch.sqrt(d.square().sum(dim=2) + 1e-16).mean()
 
 
 class AugmentedBatches(torch.utils.data.Dataset):
@@ -297,8 +297,8 @@ def train(
     Returns
     -------
     dict
-        ``epoch`` (last completed), ``best_epoch``, ``best_val_mm``, ``history`` (the log rows),
-        ``run_dir``.
+        ``epoch`` (last completed), ``best_epoch``, ``best_val_mm``, ``initial_val_mm`` (before
+        the first epoch), ``history`` (the log rows), ``run_dir``, ``train_seconds``.
     """
     from rich.console import Console
     from rich.progress import (
@@ -353,7 +353,7 @@ def train(
     model = GrooveCNN(num_points=num_points)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=args.step_size, gamma=0.5)
-    start_epoch, best_val, best_epoch, elapsed = 0, math.inf, -1, 0.0
+    start_epoch, best_val, best_epoch, elapsed, initial_val = 0, math.inf, -1, 0.0, math.nan
     history: list[dict[str, Any]] = []
     if resume_ckpt is not None:
         model.load_state_dict(resume_ckpt["model"])
@@ -364,10 +364,13 @@ def train(
         best_epoch = int(resume_ckpt["best_epoch"])
         elapsed = float(resume_ckpt.get("train_seconds", 0.0))
         history = list(resume_ckpt.get("history", []))
+        initial_val = float(resume_ckpt.get("initial_val_mm", math.nan))
         console.print(
             f"resuming {out} at epoch {start_epoch} (best {best_val:.3f} mm at {best_epoch})"
         )
     else:
+        initial_val = evaluate(model, val_x, val_y, enc.scale_mm, inner)["mean_mm"]
+        console.print(f"validation error before training: {initial_val:.3f} mm")
         (out / "args.json").write_text(json.dumps(asdict(args), indent=2) + "\n")
         with open(out / LOG, "w", newline="") as f:
             csv.writer(f).writerow(LOG_FIELDS)
@@ -437,6 +440,7 @@ def train(
                 "args": plain(asdict(args)),
                 "best_val_mm": best_val,
                 "best_epoch": best_epoch,
+                "initial_val_mm": initial_val,
                 "val": val,
                 "train_seconds": elapsed,
                 "history": history,
@@ -456,6 +460,7 @@ def train(
         "epoch": args.epochs - 1,
         "best_epoch": best_epoch,
         "best_val_mm": best_val,
+        "initial_val_mm": initial_val,
         "history": history,
         "run_dir": str(out),
         "train_seconds": elapsed,

@@ -1,0 +1,107 @@
+"""Augmentation: seeded, labels moved with the points, each transform doing what it says."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from weldgroove.model.augment import NO_AUGMENT, AugmentConfig, apply_affine, augment
+
+
+def _nan_equal(a, b):
+    return np.array_equal(np.isnan(a), np.isnan(b)) and np.allclose(
+        np.nan_to_num(a), np.nan_to_num(b), atol=0
+    )
+
+
+def test_same_seed_same_batch_other_seed_other_batch(grooves):
+    p, lab = grooves[0][:32], grooves[1][:32]
+    a = augment(p, lab, np.random.default_rng(5))
+    b = augment(p, lab, np.random.default_rng(5))
+    c = augment(p, lab, np.random.default_rng(6))
+    assert _nan_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert not _nan_equal(a[0], c[0])
+
+
+def test_inputs_are_not_modified(grooves):
+    p, lab = grooves[0][:8].copy(), grooves[1][:8].copy()
+    augment(p, lab, np.random.default_rng(0))
+    assert _nan_equal(p, grooves[0][:8]) and np.array_equal(lab, grooves[1][:8])
+
+
+def test_no_augment_is_the_identity(grooves):
+    p, lab = grooves[0][:8], grooves[1][:8]
+    q, m = augment(p, lab, np.random.default_rng(0), NO_AUGMENT)
+    assert _nan_equal(q, p) and np.array_equal(m, lab)
+
+
+def test_affine_moves_labels_with_the_points(grooves):
+    """With only the affine on, every label keeps its place on the transformed polyline: the
+    clean scans' bottom corner P3 lies between its neighbouring points in the same way."""
+    cfg = replace(NO_AUGMENT, p_affine=1.0, rotation_deg=20.0, scale=0.2, shear=0.2)
+    p, lab = grooves[0][:16].astype(np.float64), grooves[1][:16].astype(np.float64)
+    q, m = augment(p, lab, np.random.default_rng(1), cfg)
+    # Recover each profile's affine map from three of its points and check that it maps the labels.
+    for i in range(16):
+        idx = np.flatnonzero(~np.isnan(p[i, :, 0]))[[10, 300, 600]]
+        src = np.c_[p[i, idx], np.ones(3)]
+        coef = np.linalg.solve(src, q[i, idx])  # (3, 2): [A^T; t]
+        want = np.c_[lab[i], np.ones(5)] @ coef
+        np.testing.assert_allclose(m[i], want, atol=1e-6)
+        assert not np.allclose(m[i], lab[i], atol=1e-3)
+
+
+def test_apply_affine_uses_the_same_transform_for_points_and_labels():
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(4, 50, 2))
+    lab = pts[:, [3, 17, 40]]  # labels that are points of the profile
+    mats = rng.normal(size=(4, 2, 2))
+    off = rng.normal(size=(4, 2))
+    q, m = apply_affine(pts, lab, mats, off)
+    np.testing.assert_allclose(m, q[:, [3, 17, 40]], atol=1e-12)
+
+
+def test_gaps_and_cut_only_invalidate(grooves):
+    cfg = replace(NO_AUGMENT, p_gaps=1.0, p_dropout=1.0, p_cut=1.0)
+    p, lab = grooves[0][:64], grooves[1][:64]
+    q, m = augment(p, lab, np.random.default_rng(2), cfg)
+    assert np.array_equal(m, lab)
+    keep = ~np.isnan(q[..., 0])
+    np.testing.assert_array_equal(q[keep], p[keep])
+    assert np.isnan(q[..., 0]).sum() > np.isnan(p[..., 0]).sum() + 64 * 10
+
+
+def test_cut_stops_short_of_the_outermost_labels(grooves):
+    cfg = replace(NO_AUGMENT, p_cut=1.0, cut_margin_mm=3.0)
+    p, lab = grooves[0][:200], grooves[1][:200]
+    q, _ = augment(p, lab, np.random.default_rng(3), cfg)
+    lo = lab[..., 0].min(axis=1) - 3.0
+    hi = lab[..., 0].max(axis=1) + 3.0
+    inside = (p[..., 0] >= lo[:, None]) & (p[..., 0] <= hi[:, None])
+    assert not np.isnan(q[..., 0][inside & ~np.isnan(p[..., 0])]).any()
+    assert np.isnan(q[..., 0]).sum() > np.isnan(p[..., 0]).sum()
+
+
+def test_noise_ghosts_and_spikes_move_z_only(grooves):
+    cfg = replace(NO_AUGMENT, p_noise=1.0, p_ghosts=1.0, p_spikes=1.0, p_jitter=1.0)
+    p, lab = grooves[0][:64], grooves[1][:64]
+    q, m = augment(p, lab, np.random.default_rng(4), cfg)
+    assert np.array_equal(m, lab)
+    np.testing.assert_array_equal(q[..., 0], p[..., 0])
+    dz = np.abs(q[..., 1] - p[..., 1])
+    # Spikes (≥ 1 mm, one to spikes_max per profile) and ghosts (offset ≥ 1 mm) on every profile.
+    assert np.all(np.nanmax(dz, axis=1) >= 1.0)
+
+
+@pytest.mark.parametrize("m", [1024, 2048])
+def test_other_point_counts(make_grooves, m):
+    p, lab = make_grooves(4, np.random.default_rng(0), m=m)
+    q, _ = augment(p, lab, np.random.default_rng(0), AugmentConfig())
+    assert q.shape == (4, m, 2)
+
+
+def test_config_round_trips_through_a_dict():
+    cfg = AugmentConfig(p_ghosts=0.1, noise_mm=(0.1, 0.2))
+    assert AugmentConfig.from_dict(cfg.to_dict()) == cfg

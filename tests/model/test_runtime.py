@@ -1,0 +1,124 @@
+"""Export and inference: ONNX parity with torch, the card's hash check, refused bad files."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("onnxscript")
+
+from weldgroove.model.card import read_card, sha256_file  # noqa: E402
+from weldgroove.model.data import TrainingData  # noqa: E402
+from weldgroove.model.encoding import decode, encode  # noqa: E402
+from weldgroove.model.export import export_onnx, export_run  # noqa: E402
+from weldgroove.model.network import GrooveCNN  # noqa: E402
+from weldgroove.model.runtime import ModelError, OnnxGrooveModel  # noqa: E402
+from weldgroove.model.train import TrainArgs, build_model, load_checkpoint, train  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, grooves):
+    root = tmp_path_factory.mktemp("export")
+    p, lab = grooves
+    data = TrainingData(p[:200], lab[:200], "vgroove", ("P1", "P2", "P3", "P4", "P5"), {})
+    args = TrainArgs(data="synthetic", out=str(root / "run"), epochs=2, batch_size=32)
+    train(args, data=data, progress=False)
+    card = export_run(root / "run", root / "models" / "tiny-v0.onnx", command="pytest")
+    return root, card
+
+
+def test_card_describes_the_model(exported):
+    root, card = exported
+    onnx_path = root / "models" / "tiny-v0.onnx"
+    assert card.name == "tiny-v0" and card.groove_type == "vgroove"
+    assert card.onnx_sha256 == sha256_file(onnx_path)
+    assert card.input.shape == [None, 3, 128] and card.output.shape == [None, 10]
+    assert card.encoding["scale_mm"] == 20.0
+    assert card.training["epochs_run"] == 2 and card.training["parameters"] == 236_206
+    assert read_card(onnx_path.with_suffix(".json")) == card
+
+
+def test_onnx_agrees_with_torch_within_1e4_mm(exported, grooves):
+    root, _ = exported
+    model = OnnxGrooveModel.load(root / "models" / "tiny-v0.onnx")
+    net = build_model(load_checkpoint(root / "run" / "best.pt"))
+    profiles = grooves[0][200:400]
+    x, frames = encode(profiles, model.encoding)
+    with torch.no_grad():
+        ref = decode(net(torch.from_numpy(x)).double().numpy(), frames)
+    got = model.predict(profiles)
+    assert got.shape == (200, 5, 2)
+    assert np.abs(got - ref).max() <= 1e-4
+    # Batch 1 and a single (M, 2) profile give the same points.
+    np.testing.assert_allclose(model.predict(profiles[3]), got[3], atol=1e-5)
+
+
+def test_predict_gives_nan_rows_for_empty_profiles(exported, grooves):
+    model = OnnxGrooveModel.load(exported[0] / "models" / "tiny-v0.onnx")
+    p = grooves[0][:3].copy()
+    p[1] = np.nan
+    out = model.predict(p)
+    assert np.isnan(out[1]).all() and np.isfinite(out[[0, 2]]).all()
+
+
+def test_inference_does_not_import_torch(exported, grooves):
+    path = exported[0] / "models" / "tiny-v0.onnx"
+    code = (
+        "import sys, numpy as np\n"
+        "from weldgroove.model.runtime import OnnxGrooveModel\n"
+        f"m = OnnxGrooveModel.load({str(path)!r})\n"
+        "p = np.stack([np.linspace(-50, 50, 640), np.full(640, 250.0)], 1)\n"
+        "assert m.predict(p).shape == (5, 2)\n"
+        "print('torch' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def _copy(exported, tmp_path):
+    src = exported[0] / "models"
+    dst = tmp_path / "m"
+    shutil.copytree(src, dst)
+    return dst / "tiny-v0.onnx"
+
+
+def test_corrupted_file_is_refused(exported, tmp_path):
+    path = _copy(exported, tmp_path)
+    raw = bytearray(path.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    path.write_bytes(bytes(raw))
+    with pytest.raises(ModelError, match=r"sha256 .* does not match its card .*corrupted"):
+        OnnxGrooveModel.load(path)
+
+
+def test_mismatched_graph_is_refused_even_with_a_matching_hash(exported, tmp_path):
+    path = _copy(exported, tmp_path)
+    export_onnx(GrooveCNN(num_points=4), path)  # 8 outputs, the card says 5 points
+    card = json.loads(path.with_suffix(".json").read_text())
+    card["onnx_sha256"] = sha256_file(path)
+    path.with_suffix(".json").write_text(json.dumps(card))
+    with pytest.raises(ModelError, match=r"graph output .* does not match the card"):
+        OnnxGrooveModel.load(path)
+
+
+def test_bad_or_missing_cards_are_refused(exported, tmp_path):
+    path = _copy(exported, tmp_path)
+    card_path = path.with_suffix(".json")
+    card = json.loads(card_path.read_text())
+    card_path.write_text(json.dumps({**card, "groove_type": "fillet"}))
+    with pytest.raises(ModelError, match="unknown groove type 'fillet'"):
+        OnnxGrooveModel.load(path)
+    card_path.write_text("{not json")
+    with pytest.raises(ModelError, match="not a valid model card"):
+        OnnxGrooveModel.load(path)
+    card_path.unlink()
+    with pytest.raises(ModelError, match="no model card"):
+        OnnxGrooveModel.load(path)
+    with pytest.raises(ModelError, match=r"no model file .*shipped models"):
+        OnnxGrooveModel.load("no-such-model-v9")

@@ -1,0 +1,91 @@
+"""Training: a short run learns, checkpoints load with weights_only, resume continues exactly."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from weldgroove.model.data import TrainingData, split_indices  # noqa: E402
+from weldgroove.model.train import (  # noqa: E402
+    TrainArgs,
+    euclidean_loss,
+    load_checkpoint,
+    train,
+)
+
+NAMES = ("P1", "P2", "P3", "P4", "P5")
+
+
+@pytest.fixture(scope="module")
+def data(grooves):
+    p, lab = grooves
+    return TrainingData(
+        p, lab, "vgroove", NAMES, {"path": "synthetic V-grooves", "n_profiles": 400}
+    )
+
+
+def _args(tmp_path, name, epochs, **kw):
+    return TrainArgs(data="synthetic", out=str(tmp_path / name), epochs=epochs, batch_size=32, **kw)
+
+
+def test_loss_is_the_mean_euclidean_distance_in_mm():
+    pred = torch.zeros(2, 4)
+    target = torch.tensor([[0.3, 0.4, 0.0, 0.0], [0.0, 0.0, 0.6, 0.8]])
+    # Distances 0.5, 0, 0, 1.0 normalised units; times a 20 mm scale, mean = 7.5 mm.
+    assert float(euclidean_loss(pred, target, 20.0)) == pytest.approx(7.5, abs=1e-5)
+
+
+def test_split_is_seeded_disjoint_and_ten_percent():
+    tr, va = split_indices(1000, 0.1, seed=3)
+    assert len(va) == 100 and len(tr) == 900
+    assert not set(tr) & set(va)
+    _, va2 = split_indices(1000, 0.1, seed=3)
+    assert np.array_equal(va, va2)
+    assert not np.array_equal(va, split_indices(1000, 0.1, seed=4)[1])
+
+
+def test_short_run_lowers_the_validation_error_threefold(tmp_path, data):
+    # 400 profiles (360 train / 40 val), 10 epochs of 11 batches: the error falls from ≈ 10 mm
+    # (untrained: points at the profile's median) to ≈ 2 mm.
+    res = train(_args(tmp_path, "run", 10), data=data, progress=False)
+    assert res["initial_val_mm"] > 5.0
+    assert res["best_val_mm"] < res["initial_val_mm"] / 3
+    rows = list(csv.DictReader(open(tmp_path / "run" / "log.csv")))
+    assert [int(r["epoch"]) for r in rows] == list(range(10))
+    # LR halved every round(10 / 6) = 2 epochs.
+    lrs = [float(r["lr"]) for r in rows]
+    assert lrs[0] == pytest.approx(1e-3) and lrs[2] == pytest.approx(5e-4)
+    assert lrs[9] == pytest.approx(1e-3 / 16)
+    best = load_checkpoint(tmp_path / "run" / "best.pt")  # weights_only=True
+    assert set(best) >= {"model", "optimizer", "scheduler", "epoch", "args", "encoding"}
+    assert best["args"]["epochs"] == 10 and best["val"]["mean_mm"] == res["best_val_mm"]
+
+
+def test_resume_continues_as_if_never_stopped(tmp_path, data):
+    full = train(_args(tmp_path, "full", 4, augment=True), data=data, progress=False)
+    train(_args(tmp_path, "part", 2, augment=True), data=data, progress=False)
+    resumed = train(_args(tmp_path, "part", 4, resume=True), data=data, progress=False)
+    a = [r["val_mean_mm"] for r in full["history"]]
+    b = [r["val_mean_mm"] for r in resumed["history"]]
+    np.testing.assert_allclose(b, a, rtol=1e-4)
+    wa = load_checkpoint(tmp_path / "full" / "checkpoint.pt")["model"]
+    wb = load_checkpoint(tmp_path / "part" / "checkpoint.pt")["model"]
+    for k in wa:
+        torch.testing.assert_close(wb[k], wa[k], rtol=1e-4, atol=1e-5)
+
+
+def test_a_run_directory_is_not_overwritten(tmp_path, data):
+    train(_args(tmp_path, "run", 1), data=data, progress=False)
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(_args(tmp_path, "run", 1), data=data, progress=False)
+
+
+def test_bad_arguments_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="labels"):
+        _args(tmp_path, "x", 1, labels="corners")
+    with pytest.raises(ValueError, match="epochs"):
+        _args(tmp_path, "x", 0)
