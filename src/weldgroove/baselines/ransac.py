@@ -57,6 +57,10 @@ class RansacParams:
     ----------
     g_gap : float
         Contiguity gap between consecutive points, mm (≈ 6Δ).
+    index_gap : int
+        Consecutive RANSAC inliers at most this many columns apart are contiguous whatever their
+        distance ("index neighbours" across a few dropped or rejected columns; steep sides have
+        point steps near g_gap).
     n_cluster_min : int
         Runs with fewer points are candidates for the isolated-cluster filter.
     tau_detach : float
@@ -118,6 +122,9 @@ class RansacParams:
         A point hidden behind the surface model by more than this is a ghost, mm.
     ghost_fraction : float
         A segment is a ghost when more than this fraction of its points is hidden.
+    w_join : float
+        In the ghost test's surface model, a segment is extended by at most this much to meet its
+        neighbour at a corner that the neighbour reaches, mm.
     curve_rms : float
         The leg is modelled as a circle when its line fit's rms exceeds this (mm) and the circle
         fit is clearly better (rms below ``curve_gain`` × the line's).
@@ -132,6 +139,7 @@ class RansacParams:
     """
 
     g_gap: float = 1.0
+    index_gap: int = 6
     n_cluster_min: int = 8
     tau_detach: float = 0.5
     tau_in: float = 0.15
@@ -163,6 +171,7 @@ class RansacParams:
     eps_ee: float = 0.001
     tau_ghost: float = 0.5
     ghost_fraction: float = 0.5
+    w_join: float = 10.0
     curve_rms: float = 0.03
     curve_gain: float = 0.7
     n_profile_min: int = 30
@@ -329,29 +338,62 @@ def hidden_depth(
     return np.where(hit, rng_p[:, None] - t, -np.inf)
 
 
+def surface_edges(segments: list[Segment], params: RansacParams) -> tuple[np.ndarray, np.ndarray]:
+    """Surface model of x-ordered segments for the ghost test, as edges (a_k, b_k).
+
+    Every segment's extent is an edge. Consecutive segments are also joined: collinear ones (the
+    merge test) by a straight bridge; others at their lines' intersection when one of them reaches
+    it (its facing end within ``g_gap``) and the other needs an extension of at most ``w_join``
+    (a corner whose one side lost its end to a ghost). A gap that neither rule closes stays open:
+    an unobserved stretch hides nothing, and two lines extended towards each other across the
+    groove would make a lid over it.
+
+    Returns
+    -------
+    a, b : ndarray, shape (E, 2)
+        Edge end points, mm.
+    """
+    segs = sorted(segments, key=lambda s: s.line.m[0])
+    a = [s.a for s in segs]
+    b = [s.b for s in segs]
+    cos_merge = np.cos(np.radians(params.theta_merge))
+    for s0, s1 in itertools.pairwise(segs):
+        if (
+            abs(float(s0.line.u @ s1.line.u)) > cos_merge
+            and float(s0.line.distance(s1.line.m)) < params.tau_merge
+            and float(s1.line.distance(s0.line.m)) < params.tau_merge
+        ):
+            a.append(s0.b)
+            b.append(s1.a)
+            continue
+        c = intersect_lines(s0.line, s1.line, np.sin(np.radians(params.theta_min)))
+        if c is None:
+            continue
+        d0, d1 = float(np.linalg.norm(c - s0.b)), float(np.linalg.norm(c - s1.a))
+        if min(d0, d1) <= params.g_gap and max(d0, d1) <= params.w_join:
+            a.extend([s0.b, c])
+            b.extend([c, s1.a])
+    return np.stack(a), np.stack(b)
+
+
 def ghost_segments(
     points: np.ndarray, segments: list[Segment], origin: np.ndarray, params: RansacParams
 ) -> list[int]:
     """Indices of segments that fail the physical-consistency test (reference §3.7).
 
-    A segment is a ghost when (i) more than ``ghost_fraction`` of its points lie behind another
-    segment along their line of sight by more than ``tau_ghost`` (and farther than ``tau_ghost``
-    from its line), or (ii) its extent crosses a larger segment's extent away from both ends
-    (by more than ``g_gap``).
+    A segment is a ghost when (i) more than ``ghost_fraction`` of its points lie behind the surface
+    model of the other segments (:func:`surface_edges`) along their
+    line of sight by more than ``tau_ghost``: such a spot would be hidden; or (ii) its extent
+    crosses a larger segment's extent away from both ends (by more than ``g_gap``).
     """
     if len(segments) < 2:
         return []
-    a = np.stack([s.a for s in segments])
-    b = np.stack([s.b for s in segments])
     ghosts: set[int] = set()
     for i, seg in enumerate(segments):
-        p = points[seg.members]
-        depth = hidden_depth(p, a, b, origin)
-        depth[:, i] = -np.inf
-        others = [j for j in range(len(segments)) if j != i]
-        far = np.stack([segments[j].line.distance(p) for j in others], axis=1)
-        hidden = (depth[:, others] > params.tau_ghost) & (far > params.tau_ghost)
-        if hidden.any(axis=1).mean() > params.ghost_fraction:
+        others = [s for j, s in enumerate(segments) if j != i]
+        ea, eb = surface_edges(others, params)
+        depth = hidden_depth(points[seg.members], ea, eb, origin)
+        if (depth.max(axis=1) > params.tau_ghost).mean() > params.ghost_fraction:
             ghosts.add(i)
     for i in range(len(segments)):
         for j in range(i + 1, len(segments)):
@@ -788,6 +830,7 @@ class RansacExtractor:
         opts = dict(
             tau_in=p.tau_in,
             gap=p.g_gap,
+            index_gap=p.index_gap,
             n_iter=p.n_iter,
             n_iter_max=p.n_iter_max,
             confidence=p.confidence,
@@ -816,10 +859,12 @@ class RansacExtractor:
             segs = merge_segments(pts, segs, p.theta_merge, p.tau_merge)
         with stage(timings, "ghost"):
             gidx = ghost_segments(pts, segs, self._origin, p)
-        ghost_pos = (
-            np.concatenate([segs[g].members for g in gidx]) if gidx else np.zeros(0, dtype=int)
-        )
-        segs = [s for k, s in enumerate(segs) if k not in set(gidx)]
+            ghost_pos = (
+                np.concatenate([segs[g].members for g in gidx]) if gidx else np.zeros(0, dtype=int)
+            )
+            segs = [s for k, s in enumerate(segs) if k not in set(gidx)]
+            if gidx:  # pieces of a wall split by a ghost are neighbours now
+                segs = merge_segments(pts, segs, p.theta_merge, p.tau_merge)
         keep[ghost_pos] = False
         noise = {"spike": idx[spikes], "ghost": idx[np.sort(ghost_pos)]}
 

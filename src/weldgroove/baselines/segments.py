@@ -105,12 +105,13 @@ def hypothesis_distances(points: np.ndarray, pairs: np.ndarray) -> np.ndarray:
 
 
 def run_labels(
-    inliers: np.ndarray, points: np.ndarray, index: np.ndarray, gap: float
+    inliers: np.ndarray, points: np.ndarray, index: np.ndarray, gap: float, index_gap: int = 1
 ) -> np.ndarray:
     """Contiguous-run labels of the inliers of each hypothesis.
 
     Consecutive inliers (in profile order, skipping outliers between them) share a run when their
-    column indices are neighbours or they are at most ``gap`` mm apart.
+    column indices differ by at most ``index_gap`` (index neighbours across a few dropped columns)
+    or they are at most ``gap`` mm apart.
 
     Parameters
     ----------
@@ -120,6 +121,8 @@ def run_labels(
         Column indices of the points.
     gap : float
         g_gap, mm.
+    index_gap : int
+        Largest column-index difference that still counts as neighbours.
 
     Returns
     -------
@@ -133,7 +136,7 @@ def run_labels(
     has_prev = prev >= 0
     pp = np.maximum(prev, 0)
     step2 = ((points[None, :, :] - points[pp]) ** 2).sum(axis=-1)
-    linked = has_prev & ((step2 <= gap * gap) | (index[None, :] - index[pp] == 1))
+    linked = has_prev & ((step2 <= gap * gap) | (index[None, :] - index[pp] <= index_gap))
     starts = inliers & ~linked
     return np.where(inliers, np.cumsum(starts, axis=1), 0)
 
@@ -155,6 +158,7 @@ def _refine(
     run: np.ndarray,
     tau_in: float,
     gap: float,
+    index_gap: int,
     contiguous: bool,
 ) -> np.ndarray:
     """Refit TLS to ``run`` (positions in ``pool``), re-collect the inliers contiguous with it, and
@@ -168,7 +172,7 @@ def _refine(
         if not contiguous:
             members = np.flatnonzero(inl)
             continue
-        lab = run_labels(inl[None, :], points[pool], index[pool], gap)[0]
+        lab = run_labels(inl[None, :], points[pool], index[pool], gap, index_gap)[0]
         # keep the run that shares the most points with the current members
         shared = np.bincount(lab[members], minlength=lab.max() + 1)
         shared[0] = 0
@@ -191,6 +195,7 @@ def ransac_segments(
     d_sample: float,
     n_min: int,
     k_max: int,
+    index_gap: int = 1,
     contiguous: bool = True,
 ) -> list[Segment]:
     """Sequential RANSAC line segments (reference §3.4; with ``contiguous=False`` the §3.9 plain
@@ -218,6 +223,8 @@ def ransac_segments(
         Minimum segment size (points).
     k_max : int
         Maximum number of segments.
+    index_gap : int
+        Consecutive inliers at most this many columns apart are contiguous whatever their distance.
     contiguous : bool
         Score by the longest contiguous run of inliers (True) or by the inlier count (False).
 
@@ -239,7 +246,7 @@ def ransac_segments(
         while True:
             inl = hypothesis_distances(pp, pairs) < tau_in
             if contiguous:
-                lab = run_labels(inl, pp, pi, gap)
+                lab = run_labels(inl, pp, pi, gap, index_gap)
                 sizes, which = best_runs(lab)
             else:
                 sizes = inl.sum(axis=1)
@@ -258,7 +265,7 @@ def ransac_segments(
                 break
         if best_size < n_min:
             break
-        members = _refine(points, index, pool, best_members, tau_in, gap, contiguous)
+        members = _refine(points, index, pool, best_members, tau_in, gap, index_gap, contiguous)
         if len(members) < n_min:
             break
         segments.append(make_segment(points, pool[members]))

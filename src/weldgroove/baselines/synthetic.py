@@ -38,6 +38,10 @@ class KnownGroove:
         """Exact clean profile (M, 2) of the polyline."""
         return scan_polyline(self.vertices, spec)[0]
 
+    def scan_labelled(self, spec: ScannerSpec | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Clean profile (M, 2) and the polyline edge hit by each column (M,), −1 for a miss."""
+        return scan_polyline(self.vertices, spec)
+
 
 def _rot(deg: float) -> np.ndarray:
     a = np.radians(deg)
@@ -48,9 +52,9 @@ def tjoint_groove(
     psi: float = 100.0,
     groove_angle: float = 45.0,
     wall_thickness: float = 12.0,
-    root_gap: float = 2.0,
+    root_gap: float = 1.0,
     root_width: float = 5.0,
-    fill: float = 2.0,
+    fill: float = 1.0,
     leg_radius: float | None = None,
     leg_length: float = 30.0,
     wall_length: float = 15.0,
@@ -70,7 +74,8 @@ def tjoint_groove(
     root_gap : float
         Gap g between the brace's inner-wall corner and the leg, mm.
     root_width : float
-        Root bead width |P4 − P2|, mm; 0 for no bead (then P2 = P3 = P4 = bevel ∩ leg).
+        Root bead width |P4 − P2|, mm; 0 for no bead (then P2 = P3 = P4 = bevel ∩ leg). Must
+        exceed the toe's height above the leg, root_gap + fill·sin(groove_angle).
     fill : float
         Distance of the bead's brace-side toe from the brace corner along the bevel, mm.
     leg_radius : float, optional
@@ -100,7 +105,14 @@ def tjoint_groove(
     p5 = leg(s5)
     if root_width > 0:
         b_r = o_b + fill * d_g  # P2
-        s4 = _solve_on_leg(leg, lambda p: np.linalg.norm(p - b_r) - root_width, 0.0, leg_length)
+        if root_width <= b_r[1] + 0.1:
+            raise ValueError(
+                f"root_width {root_width} mm cannot reach the leg from the bevel toe "
+                f"{b_r[1]:.2f} mm above it; lower root_gap or fill"
+            )
+        s4 = _solve_on_leg(
+            leg, lambda p: np.linalg.norm(p - b_r) - root_width, float(b_r[0]), leg_length
+        )
         c_r = leg(s4)  # P4
         inner = [b_r, c_r]
         p2, p4 = b_r, c_r
@@ -181,3 +193,147 @@ def vgroove(
     m = _rot(tilt)
     xf = lambda p: np.asarray(p) @ m.T + np.asarray(offset)  # noqa: E731
     return KnownGroove(xf(poly), xf(pts), "vgroove")
+
+
+# --------------------------------------------------------------------------------------------
+# Injected noise: known corruptions of a clean profile, with the columns they touched.
+# --------------------------------------------------------------------------------------------
+
+
+def add_roughness(profile: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Gaussian noise of ``sigma`` mm on z (speckle and roughness band); NaN stays NaN."""
+    out = np.array(profile, float)
+    out[:, 1] += rng.normal(0.0, sigma, len(out))
+    return out
+
+
+def inject_ghost(
+    profile: np.ndarray,
+    columns: tuple[int, int],
+    offset: float,
+    slope: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Replace columns ``[c0, c1)`` by a straight ghost run behind the true surface.
+
+    The ghost point of column j is the true point pushed away from the sensor by
+    ``offset + slope·(x_j − x_c0)`` mm in z: a short straight run displaced behind the wall, as a
+    secondary reflection seen in a glossy wall gives (tjoint_geometry.md §8.2).
+
+    Returns
+    -------
+    profile : ndarray, shape (M, 2)
+    columns : ndarray of int
+        The replaced columns that held a valid point.
+    """
+    out = np.array(profile, float)
+    c0, c1 = columns
+    cols = np.arange(c0, c1)
+    cols = cols[np.isfinite(out[cols]).all(axis=1)]
+    if len(cols):
+        x0 = out[cols[0], 0]
+        out[cols, 1] += offset + slope * (out[cols, 0] - x0)
+    return out, cols
+
+
+def inject_spikes(
+    profile: np.ndarray, count: int, rng: np.random.Generator, height: tuple[float, float] = (2, 6)
+) -> tuple[np.ndarray, np.ndarray]:
+    """Make ``count`` random valid columns (single points or clusters of up to 3) jump in z by a
+    random ±``height`` mm, like glints on ground facets.
+
+    Returns
+    -------
+    profile : ndarray, shape (M, 2)
+    columns : ndarray of int
+        The columns that were moved, increasing.
+    """
+    out = np.array(profile, float)
+    valid = np.flatnonzero(np.isfinite(out).all(axis=1))
+    hit: list[int] = []
+    while len(hit) < count and len(valid):
+        c = int(rng.choice(valid))
+        width = int(rng.integers(1, 4))
+        jump = rng.choice([-1.0, 1.0]) * rng.uniform(*height)
+        for j in range(c, min(c + width, len(out))):
+            if np.isfinite(out[j]).all() and j not in hit:
+                out[j, 1] += jump
+                hit.append(j)
+    return out, np.array(sorted(hit[:count] if len(hit) > count else hit), dtype=int)
+
+
+def random_groove(groove_type: str, rng: np.random.Generator) -> KnownGroove:
+    """A random groove of the kind the tests and the benchmark fall back to.
+
+    T-joint: ψ ∈ [90, 125]°, φ_g ∈ [40, 60]°, root width 3–8 mm, straight leg or a leg of radius
+    300–600 mm, tilt ±8°. V-groove: bevel 25–35°, depth 8–14 mm, root width 0 (open V) or 2–8 mm,
+    tilt ±10°. The root lies at x ∈ [−10, 10] mm, z ∈ [200, 300] mm.
+    """
+    offset = (float(rng.uniform(-10, 10)), float(rng.uniform(200, 300)))
+    if groove_type == "tjoint":
+        radius = None if rng.random() < 0.5 else float(rng.uniform(300, 600))
+        return tjoint_groove(
+            psi=float(rng.uniform(90, 125)),
+            groove_angle=float(rng.uniform(40, 60)),
+            root_width=float(rng.uniform(3, 8)),
+            leg_radius=radius,
+            tilt=float(rng.uniform(-8, 8)),
+            offset=offset,
+        )
+    if groove_type == "vgroove":
+        width = 0.0 if rng.random() < 0.2 else float(rng.uniform(2, 8))
+        return vgroove(
+            bevel_angle=float(rng.uniform(25, 35)),
+            depth=float(rng.uniform(8, 14)),
+            root_width=width,
+            tilt=float(rng.uniform(-10, 10)),
+            offset=offset,
+        )
+    raise ValueError(f"unknown groove type {groove_type!r}; known: tjoint, vgroove")
+
+
+def corrupt(
+    profile: np.ndarray,
+    labels: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    sigma: float = 0.02,
+    ghosts: int = 1,
+    spikes: int = 6,
+    ghost_share: float = 0.4,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Roughness, ghost runs and spikes on a clean profile.
+
+    Each ghost covers a random stretch of ``ghost_share`` of one randomly chosen polyline edge with
+    at least 30 columns, pushed 1–3 mm behind it with a slope of ±0.3.
+
+    Parameters
+    ----------
+    profile : ndarray, shape (M, 2)
+    labels : ndarray of int, shape (M,)
+        Edge per column, as :meth:`KnownGroove.scan_labelled` returns.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    profile : ndarray, shape (M, 2)
+    injected : ndarray of int
+        Columns holding a ghost or spike point.
+    """
+    out = add_roughness(profile, sigma, rng) if sigma > 0 else np.array(profile, float)
+    injected: list[np.ndarray] = []
+    edges, counts = np.unique(labels[labels >= 0], return_counts=True)
+    long_edges = edges[counts >= 30]
+    for _ in range(ghosts if len(long_edges) else 0):
+        e = int(rng.choice(long_edges))
+        cols = np.flatnonzero(labels == e)
+        span = max(int(ghost_share * len(cols)), 15)
+        c0 = int(cols[0] + rng.integers(0, len(cols) - span + 1))
+        out, g = inject_ghost(
+            out, (c0, c0 + span), float(rng.uniform(1, 3)), float(rng.uniform(-0.3, 0.3))
+        )
+        injected.append(g)
+    if spikes:
+        out, s = inject_spikes(out, spikes, rng)
+        injected.append(s)
+    cols = np.unique(np.concatenate(injected)) if injected else np.zeros(0, dtype=int)
+    return out, cols
