@@ -1,9 +1,303 @@
-"""Subcommands of this area (see cli/__init__.py)."""
+"""``weldgroove extract`` (profile file → feature file) and ``weldgroove evaluate`` (dataset file →
+metrics.json), issue 4. Heavy imports happen inside the commands."""
 
 from __future__ import annotations
 
+import json
+import math
+import time
+from enum import Enum
+from pathlib import Path
+
 import typer
+
+from ._common import UserError, user_errors
+
+
+class InputFormat(str, Enum):
+    auto = "auto"
+    csv_long = "csv-long"
+    csv_wide = "csv-wide"
+    npy = "npy"
+    h5 = "h5"
+
+
+class OutputFormat(str, Enum):
+    auto = "auto"
+    csv = "csv"
+    jsonl = "jsonl"
+
+
+class Units(str, Enum):
+    auto = "auto"
+    mm = "mm"
+    m = "m"
+
+
+class Method(str, Enum):
+    cnn = "cnn"
+    cnn_only = "cnn-only"
+    ransac = "ransac"
+    ransac_conventional = "ransac-conventional"
+    derivative = "derivative"
+
+
+class EvalMethod(str, Enum):
+    cnn = "cnn"
+    cnn_only = "cnn-only"
+    ransac = "ransac"
+    ransac_conventional = "ransac-conventional"
+    derivative = "derivative"
+    all = "all"
+
+
+_CHUNK = 256
+
+
+def _build(method: str, model: str, groove_type: str, mirror: bool):  # -> extractor
+    from ..extract import make_extractor
+    from ..model.runtime import ModelError
+
+    try:
+        return make_extractor(method, model=model, groove_type=groove_type, mirror=mirror)
+    except ModelError as exc:
+        raise UserError(str(exc).splitlines()[0]) from None
+    except ValueError as exc:
+        raise UserError(str(exc).splitlines()[0]) from None
+
+
+def _run(extractor, profiles, label: str, console) -> tuple[list, float]:
+    """Run an extractor over profiles in chunks with a progress bar; (results, wall seconds)."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    results = []
+    t0 = time.perf_counter()
+    with Progress(
+        TextColumn(f"[bold]{label}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=False,
+    ) as bar:
+        task = bar.add_task(label, total=len(profiles))
+        for i in range(0, len(profiles), _CHUNK):
+            chunk = profiles[i : i + _CHUNK]
+            results.extend(extractor.batch(chunk))
+            bar.advance(task, len(chunk))
+    return results, time.perf_counter() - t0
+
+
+def _median_ms(results) -> float:
+    import numpy as np
+
+    t = [r.timings_ms.get("total", math.nan) for r in results]
+    t = np.asarray(t, dtype=float)
+    t = t[np.isfinite(t)]
+    return float(np.median(t)) if t.size else math.nan
+
+
+def _summary(results, console, title: str) -> None:
+    from rich.table import Table
+
+    from ..evaluate.metrics import status_counts
+
+    counts = status_counts([r.status for r in results])
+    table = Table(title=title)
+    table.add_column("status")
+    table.add_column("profiles", justify="right")
+    table.add_column("share", justify="right")
+    n = max(len(results), 1)
+    for s, c in counts.items():
+        table.add_row(s, str(c), f"{c / n:.1%}")
+    console.print(table)
+    console.print(f"median time per profile: {_median_ms(results):.3f} ms")
+
+
+def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    done = 0
+    for p, r, name in zip(profiles, results, names, strict=True):
+        if done >= limit:
+            break
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ok = np.isfinite(p).all(axis=1)
+        noise = np.asarray(r.noise_mask, bool) & ok
+        ax.plot(p[ok & ~noise, 0], p[ok & ~noise, 1], ".", ms=2, color="0.2", label="profile")
+        if noise.any():
+            ax.plot(p[noise, 0], p[noise, 1], ".", ms=3, color="0.65", label="noise")
+        if r.initial is not None and np.isfinite(r.initial).all():
+            ax.plot(*r.initial.T, "o", mfc="none", color="tab:blue", label="initial (CNN)")
+        if np.isfinite(r.points).all():
+            ax.plot(*r.points.T, "x", color="tab:red", ms=8, label="feature points")
+        ax.invert_yaxis()
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("z [mm]")
+        ax.set_title(
+            f"profile {name}: {r.status.value}" + (f" — {r.message}" if r.message else ""),
+            fontsize=8,
+        )
+        ax.legend(fontsize=7, loc="best")
+        fig.tight_layout()
+        safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(name))
+        fig.savefig(out_dir / f"profile_{safe}.png", dpi=110)
+        plt.close(fig)
+        done += 1
+    return done
+
+
+def extract(
+    input: Path = typer.Argument(..., help="Profile file: CSV (long or wide), .npy or .h5."),
+    out: Path = typer.Option(..., "--out", help="Feature file to write (CSV or JSON lines)."),
+    model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or NAME.onnx path."),
+    method: Method = typer.Option(Method.cnn, "--method", help="Extraction method."),
+    plot: Path | None = typer.Option(None, "--plot", help="Directory for per-profile plots."),
+    plot_limit: int = typer.Option(50, "--plot-limit", min=0, help="Plot at most this many."),
+    fmt: OutputFormat = typer.Option(OutputFormat.auto, "--format", help="Output format."),
+    input_format: InputFormat = typer.Option(InputFormat.auto, "--input-format"),
+    x_pitch: float | None = typer.Option(None, "--x-pitch", help="Wide CSV: column pitch, mm."),
+    zero_invalid: bool = typer.Option(
+        False, "--zero-invalid", help="z = 0 marks an invalid point."
+    ),
+    units: Units = typer.Option(Units.auto, "--units", help="Input units (auto: see docs)."),
+    mirror: bool = typer.Option(False, "--mirror", help="Scanner mounted the other way round."),
+    groove_type: str = typer.Option("tjoint", "--groove-type", help="For the baselines."),
+    progress: bool = typer.Option(True, "--progress/--no-progress"),
+) -> None:
+    """Find the feature points of every profile in a file.
+
+    Example: weldgroove extract scans.csv --out features.csv --model tjoint-v1 --plot plots/
+    """
+    with user_errors():
+        from rich.console import Console
+
+        from ..io.profiles import ProfileFileError, read_profiles, write_features
+
+        console = Console(stderr=True, quiet=not progress)
+        try:
+            ps = read_profiles(
+                input,
+                fmt=input_format.value,
+                x_pitch=x_pitch,
+                zero_invalid=zero_invalid,
+                units=units.value,
+            )
+        except ProfileFileError as exc:
+            raise UserError(str(exc)) from None
+        fx = _build(method.value, model, groove_type, mirror)
+        results, wall = _run(fx, ps.profiles, f"extract ({method.value})", console)
+        try:
+            write_features(out, results, ps.names, fmt=fmt.value)
+        except OSError as exc:
+            raise UserError(f"{out}: cannot write ({exc.strerror or exc})") from None
+        Console(stderr=True).print(
+            f"{len(results)} profiles from {input} ({ps.fmt}, {ps.units}) → {out} in {wall:.2f} s"
+        )
+        _summary(results, Console(stderr=True), f"weldgroove extract --method {method.value}")
+        if plot is not None:
+            n = _plot(ps.profiles, results, ps.names, plot, plot_limit)
+            Console(stderr=True).print(f"{n} plots in {plot}")
+
+
+def evaluate(
+    data: Path = typer.Argument(..., help="Dataset file (HDF5, schema v1) with ground truth."),
+    out: Path = typer.Option(..., "--out", help="Directory for metrics.json and per-method CSVs."),
+    method: EvalMethod = typer.Option(EvalMethod.cnn, "--method", help="Method, or all."),
+    model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or NAME.onnx path."),
+    limit: int | None = typer.Option(None, "--limit", min=1, help="Evaluate the first N profiles."),
+    wrong_mm: float = typer.Option(2.0, "--wrong-mm", help="Error of a wrong 'ok', mm."),
+    progress: bool = typer.Option(True, "--progress/--no-progress"),
+) -> None:
+    """Compare methods against a dataset's ground-truth feature points; write DIR/metrics.json.
+
+    Example: weldgroove evaluate data/tjoint-test.h5 --method all --out results/test
+    """
+    with user_errors():
+        import numpy as np
+        from rich.console import Console
+
+        from ..evaluate.metrics import method_metrics, results_arrays
+        from ..grooves import get_groove
+        from ..io.profiles import ProfileFileError, read_profiles, write_features
+
+        console = Console(stderr=True, quiet=not progress)
+        try:
+            ps = read_profiles(data, fmt="h5")
+        except ProfileFileError as exc:
+            raise UserError(str(exc)) from None
+        if ps.features is None:
+            raise UserError(f"{data}: no ground-truth 'features' dataset")
+        profiles, truth = ps.profiles, ps.features
+        if limit is not None:
+            profiles, truth = profiles[:limit], truth[:limit]
+        groove = get_groove(ps.groove_type or "tjoint")
+        methods = (
+            ["cnn-only", "cnn", "ransac", "derivative"]
+            if method is EvalMethod.all
+            else [method.value]
+        )
+        out.mkdir(parents=True, exist_ok=True)
+        report: dict[str, object] = {
+            "data": str(data),
+            "n_profiles": len(profiles),
+            "groove_type": groove.name,
+            "point_names": list(groove.point_names),
+            "model": model,
+            "methods": {},
+        }
+        for name in methods:
+            try:
+                fx = _build(name, model, groove.name, False)
+            except UserError as exc:
+                if method is EvalMethod.all and name == "derivative":
+                    Console(stderr=True).print(f"skipping {name}: {exc}")
+                    continue
+                raise
+            results, wall = _run(fx, profiles, f"evaluate ({name})", console)
+            pred, statuses = results_arrays(results)
+            m = method_metrics(pred, truth, statuses, groove.point_names, groove.inner, wrong_mm)
+            m["median_ms"] = _median_ms(results)
+            m["wall_s"] = round(wall, 3)
+            report["methods"][name] = m  # type: ignore[index]
+            write_features(
+                out / f"features_{name}.csv", results, [str(i) for i in range(len(results))]
+            )
+            Console(stderr=True).print(
+                f"{name}: inner mean {m['inner']['mean_mm']:.3f} mm, p95 {m['inner']['p95_mm']:.3f}"
+                f" mm; all mean {m['all']['mean_mm']:.3f} mm; wrong-ok "
+                f"{m['wrong_ok_rate']:.2%}; ok {m['ok_rate']:.1%}"
+            )
+
+        def _clean(o):
+            if isinstance(o, float) and not math.isfinite(o):
+                return None
+            if isinstance(o, dict):
+                return {k: _clean(v) for k, v in o.items()}
+            if isinstance(o, list):
+                return [_clean(v) for v in o]
+            if isinstance(o, np.generic):
+                return o.item()
+            return o
+
+        path = out / "metrics.json"
+        path.write_text(json.dumps(_clean(report), indent=2) + "\n")
+        Console(stderr=True).print(f"wrote {path}")
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to ``app``."""
+    """Add ``extract`` and ``evaluate`` to ``app``."""
+    app.command("extract")(extract)
+    app.command("evaluate")(evaluate)

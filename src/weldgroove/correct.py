@@ -1,0 +1,1307 @@
+"""Iterative least-squares corner correction of feature-point estimates, with noise flagging.
+
+The paper's III-B-2, after the procedure of its reference [7] (``reference/ransac_baseline.md``
+§3.6–3.7). Starting from any estimate of the K feature points (the CNN's output, a RANSAC template)
+and the measured profile:
+
+1. **Assign.** The valid points are split into the groove's segments in profile order: a segment is
+   the run of points between the profile points nearest to its two bounding corners. Points within a
+   guard band of a corner (rounded toes, chamfers) and, for the two outer segments, points farther
+   than a window from their corner are not fitted.
+2. **Fit.** Each segment is fitted robustly by total least squares (trimmed at ``trim_k`` robust
+   sigmas). The curved segments (the T-joint's leg, which is a cylinder, and the root bead) are also
+   fitted with a circle, which is kept when it explains the points clearly better than a line.
+3. **Corners.** Corners are the intersections of neighbouring fits; P3 is the point of the bead fit
+   half way (by arc length) from P2 to P4; for the T-joint P5 is the brace-wall line ∩ the leg fit.
+   A bead with too few points (an open V root, a very narrow root) collapses P2 = P3 = P4 onto the
+   intersection of the two sides.
+4. **Iterate.** Reassign and refit until no corner moves more than ``tol_mm`` or ``max_iter``.
+5. **Guard.** The result is rejected (and the estimate kept) when a corner moved more than
+   ``max_shift_mm``, the corners leave profile order, a corner lies farther than ``snap_mm`` from every
+   valid point, nothing could be fitted, or a value is not finite.
+6. **Noise.** Points farther than ``max(noise_mm, noise_k · σ)`` from the fits of their segment and
+   its neighbours are flagged as reflection noise (ghosts, spikes); σ is the robust residual scale.
+
+The hot loop is one numba kernel (compiled once, cached on disk); :func:`warmup` compiles it ahead of
+the first profile. :mod:`weldgroove.fit` holds the numpy reference fits that the kernel's copies are
+tested against.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .grooves import GrooveType, get_groove
+
+__all__ = [
+    "REASONS",
+    "CorrectionParams",
+    "CorrectionResult",
+    "correct_corners",
+    "smooth_share",
+    "warmup",
+]
+
+# Segment model kinds in the kernel's model table.
+_NONE = -1
+_LINE = 0
+_CIRCLE = 1
+_KIND_NAMES = {_NONE: "none", _LINE: "line", _CIRCLE: "circle"}
+
+# Rejection reasons (CorrectionResult.reason).
+REASONS: dict[int, str] = {
+    0: "",
+    1: "a corner moved farther than max_shift_mm from its initial estimate",
+    2: "the corrected corners are out of profile order",
+    3: "a corrected corner lies farther than snap_mm from every valid point",
+    4: "no segment could be fitted (too few points per segment)",
+    5: "the correction produced a non-finite corner",
+    6: "the initial estimate is not finite",
+    7: "too few valid points to correct",
+}
+
+
+@dataclass(frozen=True)
+class CorrectionParams:
+    """Settings of :func:`correct_corners`. Lengths in mm.
+
+    Parameters
+    ----------
+    max_iter : int
+        Iteration cap of the assign–fit–intersect loop.
+    tol_mm : float
+        Convergence: stop when no corner moves more than this between iterations (1 µm).
+    guard_mm : float
+        Guard band: points closer than this to a corner are not fitted (rounded toes, chamfers).
+    guard_frac : float
+        The guard band of an inner segment is at most this fraction of its corner-to-corner length,
+        so that a narrow root bead keeps points.
+    outer_window_mm : float
+        Outer segments (brace wall / plate surfaces, leg) are fitted within this distance of their
+        corner only, which keeps the fit local on long or curved surfaces.
+    outer_span_mm : float
+        Length of an outer segment that counts as fully covered (coverage 1.0).
+    min_segment_points : int
+        A segment with fewer fitted points is degenerate: the corners that need it keep their
+        previous value (for the bead: P2 = P3 = P4 at the intersection of the sides).
+    trim_k, trim_floor_mm : float
+        Robust fitting: points with residual > max(trim_floor_mm, trim_k · 1.4826 · median residual)
+        are dropped and the fit repeated (three rounds).
+    curve : {"auto", "line"}
+        ``"auto"`` fits circles to the curved segments (T-joint leg, bead) when they fit better;
+        ``"line"`` fits lines only.
+    curve_gain : float
+        A circle replaces the line when its RMS is below ``curve_gain`` times the line's RMS ...
+    curve_min_rms_mm : float
+        ... and the line's RMS exceeds this (a straight segment stays a line).
+    min_radius_mm, max_radius_mm : float
+        Admissible circle radii.
+    min_sin : float
+        Neighbouring fits whose directions make |sin(angle)| below this do not define a corner.
+    noise_mm, noise_k : float
+        Noise flag threshold: max(noise_mm, noise_k · robust residual sigma of the whole profile).
+    max_shift_mm : float
+        Guard: largest accepted movement of any corner from its initial estimate.
+    snap_mm : float
+        Guard: largest accepted distance of a corrected corner from the nearest valid point.
+    """
+
+    max_iter: int = 10
+    tol_mm: float = 1e-3
+    guard_mm: float = 1.0
+    guard_frac: float = 0.25
+    outer_window_mm: float = 30.0
+    outer_span_mm: float = 5.0
+    min_segment_points: int = 5
+    trim_k: float = 3.0
+    trim_floor_mm: float = 0.06
+    curve: str = "auto"
+    curve_gain: float = 0.7
+    curve_min_rms_mm: float = 0.012
+    min_radius_mm: float = 1.0
+    max_radius_mm: float = 1.0e4
+    min_sin: float = 0.0872  # sin 5°
+    noise_mm: float = 0.3
+    noise_k: float = 5.0
+    max_shift_mm: float = 3.0
+    snap_mm: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.max_iter < 1:
+            raise ValueError(f"CorrectionParams.max_iter must be >= 1, got {self.max_iter}")
+        if self.min_segment_points < 3:
+            raise ValueError(
+                f"CorrectionParams.min_segment_points must be >= 3, got {self.min_segment_points}"
+            )
+        if self.curve not in ("auto", "line"):
+            raise ValueError(f"CorrectionParams.curve must be 'auto' or 'line', got {self.curve!r}")
+        for name in (
+            "tol_mm",
+            "guard_mm",
+            "outer_window_mm",
+            "outer_span_mm",
+            "trim_k",
+            "noise_mm",
+            "max_shift_mm",
+            "snap_mm",
+            "min_radius_mm",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"CorrectionParams.{name} must be finite and > 0, got {v}")
+        if not (0 < self.guard_frac < 0.5):
+            raise ValueError(
+                f"CorrectionParams.guard_frac must be in (0, 0.5), got {self.guard_frac}"
+            )
+        if not (0 <= self.min_sin < 1):
+            raise ValueError(f"CorrectionParams.min_sin must be in [0, 1), got {self.min_sin}")
+
+    def _array(self) -> np.ndarray:
+        return np.array(
+            [
+                self.max_iter,
+                self.tol_mm,
+                self.guard_mm,
+                self.guard_frac,
+                self.outer_window_mm,
+                self.outer_span_mm,
+                self.min_segment_points,
+                self.trim_k,
+                self.trim_floor_mm,
+                1.0 if self.curve == "auto" else 0.0,
+                self.curve_gain,
+                self.curve_min_rms_mm,
+                self.min_radius_mm,
+                self.max_radius_mm,
+                self.min_sin,
+                self.noise_mm,
+                self.noise_k,
+                self.max_shift_mm,
+                self.snap_mm,
+            ],
+            dtype=np.float64,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class CorrectionResult:
+    """What :func:`correct_corners` found. Lengths in mm, arrays in the input profile's order.
+
+    Attributes
+    ----------
+    points : ndarray, shape (K, 2)
+        Corrected feature points; the initial estimate when ``rejected``.
+    noise_mask : ndarray of bool, shape (M,)
+        Valid points judged reflection noise (far from every nearby fit).
+    segment_rms : dict of str to float
+        RMS residual of each segment's final fit; NaN for a segment that could not be fitted.
+    rms_mm : float
+        RMS residual of all fitted points to their segment fits.
+    iterations : int
+        Assign–fit–intersect rounds run.
+    converged : bool
+        The last round moved no corner more than ``tol_mm``.
+    rejected : bool
+        The guard tripped; ``points`` is the initial estimate.
+    reason : str
+        Why the guard tripped (empty when not rejected).
+    coverage : dict of str to float
+        Share of each segment that has fitted points, in [0, 1]: gap-free length of the fitted
+        points over the segment's length between its corners less the guard bands (outer segments:
+        over ``outer_span_mm``).
+    initial : ndarray, shape (K, 2)
+        The estimate the correction started from.
+    corrected : ndarray of bool, shape (K,)
+        Points that were placed from fits (False: kept from the estimate, their fits degenerate).
+    corner_sin : ndarray, shape (K,)
+        |sin| of the angle between the two fits meeting at each corner (NaN for P3 and uncorrected
+        points): small values mean an ill-conditioned corner.
+    segment_kind : dict of str to str
+        ``"line"``, ``"circle"`` or ``"none"`` per segment.
+    segment_points : dict of str to int
+        Points used in each segment's final fit.
+    labels : ndarray of int, shape (M,)
+        Segment index of each point (by profile order), −1 for invalid points.
+    models : ndarray, shape (S, 5)
+        Final fit per segment: ``[kind, a, b, c, d]`` with kind 0 = line (centroid a, b; direction
+        c, d), 1 = circle (centre a, b; radius c), −1 = none.
+    apex : bool
+        The bead had too few points and P2 = P3 = P4 were put at the intersection of the sides.
+    """
+
+    points: np.ndarray
+    noise_mask: np.ndarray
+    segment_rms: dict[str, float]
+    rms_mm: float
+    iterations: int
+    converged: bool
+    rejected: bool
+    reason: str
+    coverage: dict[str, float]
+    initial: np.ndarray
+    corrected: np.ndarray
+    corner_sin: np.ndarray
+    segment_kind: dict[str, str] = field(default_factory=dict)
+    segment_points: dict[str, int] = field(default_factory=dict)
+    labels: np.ndarray | None = None
+    models: np.ndarray | None = None
+    apex: bool = False
+
+    @property
+    def shift_mm(self) -> np.ndarray:
+        """Distance (K,) of each output point from the initial estimate, mm."""
+        return np.hypot(*(self.points - self.initial).T)
+
+
+# --------------------------------------------------------------------------------------------
+# Groove tables for the kernel: segment bounds (corner indices, −1 = profile end), which segments
+# may curve, and which two segments meet at each corner (−1: P3, placed on the bead).
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Tables:
+    seg_lo: np.ndarray
+    seg_hi: np.ndarray
+    seg_curve: np.ndarray
+    corner_a: np.ndarray
+    corner_b: np.ndarray
+    bead: int
+
+
+def _tables(groove: GrooveType) -> _Tables:
+    i = np.int64
+    if groove.name == "tjoint":
+        # brace_wall | P1 | bevel | P2 | bead | P4 | leg ; P5 = wall ∩ leg
+        return _Tables(
+            seg_lo=np.array([-1, 0, 1, 3], i),
+            seg_hi=np.array([0, 1, 3, -1], i),
+            seg_curve=np.array([0, 0, 1, 1], i),
+            corner_a=np.array([0, 1, -1, 2, 0], i),
+            corner_b=np.array([1, 2, -1, 3, 3], i),
+            bead=2,
+        )
+    if groove.name == "vgroove":
+        return _Tables(
+            seg_lo=np.array([-1, 0, 1, 3, 4], i),
+            seg_hi=np.array([0, 1, 3, 4, -1], i),
+            seg_curve=np.array([0, 0, 1, 0, 0], i),
+            corner_a=np.array([0, 1, -1, 2, 3], i),
+            corner_b=np.array([1, 2, -1, 3, 4], i),
+            bead=2,
+        )
+    raise ValueError(f"corner correction has no segment template for groove type {groove.name!r}")
+
+
+# --------------------------------------------------------------------------------------------
+# numba kernels
+# --------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _tls(x, z, keep, n):
+    """TLS line of the kept points: (ok, mx, mz, ux, uz, rms, count); u has ux >= 0."""
+    cnt = 0
+    sx = 0.0
+    sz = 0.0
+    for i in range(n):
+        if keep[i]:
+            cnt += 1
+            sx += x[i]
+            sz += z[i]
+    if cnt < 2:
+        return False, 0.0, 0.0, 1.0, 0.0, np.nan, cnt
+    mx = sx / cnt
+    mz = sz / cnt
+    sxx = 0.0
+    szz = 0.0
+    sxz = 0.0
+    for i in range(n):
+        if keep[i]:
+            dx = x[i] - mx
+            dz = z[i] - mz
+            sxx += dx * dx
+            szz += dz * dz
+            sxz += dx * dz
+    if sxx + szz <= 0.0:
+        return False, mx, mz, 1.0, 0.0, np.nan, cnt
+    th = 0.5 * math.atan2(2.0 * sxz, sxx - szz)
+    ux = math.cos(th)
+    uz = math.sin(th)
+    if ux < 0.0:
+        ux = -ux
+        uz = -uz
+    lam = 0.5 * (sxx + szz) - math.hypot(0.5 * (sxx - szz), sxz)
+    if lam < 0.0:
+        lam = 0.0
+    return True, mx, mz, ux, uz, math.sqrt(lam / cnt), cnt
+
+
+@njit(cache=True)
+def _solve3(a, b):
+    """Solve the 3x3 system a·s = b by Cramer's rule; (ok, s)."""
+    det = (
+        a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
+        - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
+        + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
+    )
+    s = np.zeros(3)
+    scale = abs(a[0, 0]) + abs(a[1, 1]) + abs(a[2, 2])
+    if not (abs(det) > 1e-14 * scale * scale * scale) or not math.isfinite(det):
+        return False, s
+    for k in range(3):
+        m = a.copy()
+        for r in range(3):
+            m[r, k] = b[r]
+        s[k] = (
+            m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0])
+        ) / det
+    return True, s
+
+
+@njit(cache=True)
+def _kasa(x, z, keep, n):
+    """Algebraic (Kåsa) circle of the kept points: (ok, cx, cz, r, count)."""
+    cnt = 0
+    sx = 0.0
+    sz = 0.0
+    for i in range(n):
+        if keep[i]:
+            cnt += 1
+            sx += x[i]
+            sz += z[i]
+    if cnt < 3:
+        return False, 0.0, 0.0, np.nan, cnt
+    mx = sx / cnt
+    mz = sz / cnt
+    a = np.zeros((3, 3))
+    b = np.zeros(3)
+    ext = 0.0
+    for i in range(n):
+        if keep[i]:
+            qx = x[i] - mx
+            qz = z[i] - mz
+            ext = max(ext, abs(qx), abs(qz))
+            q2 = qx * qx + qz * qz
+            a[0, 0] += qx * qx
+            a[0, 1] += qx * qz
+            a[0, 2] += qx
+            a[1, 1] += qz * qz
+            a[1, 2] += qz
+            b[0] += qx * q2
+            b[1] += qz * q2
+            b[2] += q2
+    a[1, 0] = a[0, 1]
+    a[2, 0] = a[0, 2]
+    a[2, 1] = a[1, 2]
+    a[2, 2] = cnt
+    if ext <= 0.0:
+        return False, 0.0, 0.0, np.nan, cnt
+    ok, s = _solve3(a, b)
+    if not ok:
+        return False, 0.0, 0.0, np.nan, cnt
+    cx = 0.5 * s[0]
+    cz = 0.5 * s[1]
+    r2 = s[2] + cx * cx + cz * cz
+    if not (r2 > 0.0) or not math.isfinite(r2):
+        return False, 0.0, 0.0, np.nan, cnt
+    return True, cx + mx, cz + mz, math.sqrt(r2), cnt
+
+
+@njit(cache=True)
+def _gauss_newton(x, z, keep, n, cx, cz, r):
+    """Geometric circle fit of the kept points from a start (cx, cz, r): (ok, cx, cz, r, rms, n)."""
+    # Work relative to the start centre for conditioning.
+    ox = cx
+    oz = cz
+    cx = 0.0
+    cz = 0.0
+    cnt = 0
+    for _ in range(12):
+        jtj = np.zeros((3, 3))
+        jtr = np.zeros(3)
+        cnt = 0
+        for i in range(n):
+            if keep[i]:
+                dx = x[i] - ox - cx
+                dz = z[i] - oz - cz
+                d = math.hypot(dx, dz)
+                if d == 0.0:
+                    continue
+                cnt += 1
+                j0 = -dx / d
+                j1 = -dz / d
+                res = d - r
+                jtj[0, 0] += j0 * j0
+                jtj[0, 1] += j0 * j1
+                jtj[0, 2] -= j0
+                jtj[1, 1] += j1 * j1
+                jtj[1, 2] -= j1
+                jtr[0] -= j0 * res
+                jtr[1] -= j1 * res
+                jtr[2] += res
+        if cnt < 3:
+            return False, 0.0, 0.0, np.nan, np.nan, cnt
+        jtj[2, 2] = cnt
+        jtj[1, 0] = jtj[0, 1]
+        jtj[2, 0] = jtj[0, 2]
+        jtj[2, 1] = jtj[1, 2]
+        ok, st = _solve3(jtj, jtr)
+        if not ok:
+            break
+        cx += st[0]
+        cz += st[1]
+        r += st[2]
+        if max(abs(st[0]), abs(st[1]), abs(st[2])) < 1e-9 * (1.0 + abs(r)):
+            break
+    r = abs(r)
+    if not (math.isfinite(r) and math.isfinite(cx) and math.isfinite(cz)):
+        return False, 0.0, 0.0, np.nan, np.nan, cnt
+    ss = 0.0
+    cnt = 0
+    for i in range(n):
+        if keep[i]:
+            res = math.hypot(x[i] - ox - cx, z[i] - oz - cz) - r
+            ss += res * res
+            cnt += 1
+    return True, cx + ox, cz + oz, r, math.sqrt(ss / cnt), cnt
+
+
+@njit(cache=True)
+def _circle(x, z, keep, n):
+    """Least-squares circle of the kept points: Kåsa, then Gauss–Newton on the geometric distance.
+
+    Returns (ok, cx, cz, r, rms, count)."""
+    ok, cx, cz, r, cnt = _kasa(x, z, keep, n)
+    if not ok:
+        return False, 0.0, 0.0, np.nan, np.nan, cnt
+    return _gauss_newton(x, z, keep, n, cx, cz, r)
+
+
+@njit(cache=True)
+def _median_kept(r, keep, n):
+    buf = np.empty(n)
+    c = 0
+    for i in range(n):
+        if keep[i]:
+            buf[c] = r[i]
+            c += 1
+    if c == 0:
+        return np.nan
+    return np.median(buf[:c])
+
+
+@njit(cache=True)
+def _robust_line(x, z, n, keep, trim_k, floor):
+    """Trimmed TLS line over x[:n], z[:n]; ``keep`` returns the inliers."""
+    for i in range(n):
+        keep[i] = True
+    r = np.empty(n)
+    ok, mx, mz, ux, uz, rms, cnt = _tls(x, z, keep, n)
+    for _ in range(3):
+        if not ok:
+            break
+        for i in range(n):
+            r[i] = abs(-(x[i] - mx) * uz + (z[i] - mz) * ux)
+        thr = max(floor, trim_k * 1.4826 * _median_kept(r, keep, n))
+        changed = False
+        for i in range(n):
+            k = r[i] <= thr
+            if k != keep[i]:
+                changed = True
+                keep[i] = k
+        if not changed:
+            break
+        ok, mx, mz, ux, uz, rms, cnt = _tls(x, z, keep, n)
+    return ok, mx, mz, ux, uz, rms, cnt
+
+
+@njit(cache=True)
+def _robust_circle(x, z, n, keep, trim_k, floor):
+    """Trimmed circle over x[:n], z[:n]; ``keep`` returns the inliers."""
+    for i in range(n):
+        keep[i] = True
+    r = np.empty(n)
+    ok, cx, cz, rad, rms, cnt = _circle(x, z, keep, n)
+    for _ in range(3):
+        if not ok:
+            break
+        for i in range(n):
+            r[i] = abs(math.hypot(x[i] - cx, z[i] - cz) - rad)
+        thr = max(floor, trim_k * 1.4826 * _median_kept(r, keep, n))
+        changed = False
+        for i in range(n):
+            k = r[i] <= thr
+            if k != keep[i]:
+                changed = True
+                keep[i] = k
+        if not changed:
+            break
+        ok, cx, cz, rad, rms, cnt = _gauss_newton(x, z, keep, n, cx, cz, rad)
+    return ok, cx, cz, rad, rms, cnt
+
+
+@njit(cache=True)
+def _model_dist(mod, px, pz):
+    """Distance of a point to a segment model row [kind, a, b, c, d]."""
+    k = mod[0]
+    if k == 0:
+        return abs(-(px - mod[1]) * mod[4] + (pz - mod[2]) * mod[3])
+    if k == 1:
+        return abs(math.hypot(px - mod[1], pz - mod[2]) - mod[3])
+    return np.inf
+
+
+@njit(cache=True)
+def _line_circle(mx, mz, ux, uz, cx, cz, r, refx, refz):
+    """Intersection of a line and a circle nearest to the reference; (ok, x, z, |sin|)."""
+    fx = mx - cx
+    fz = mz - cz
+    bq = fx * ux + fz * uz
+    cq = fx * fx + fz * fz - r * r
+    disc = bq * bq - cq
+    if disc < 0.0:
+        return False, 0.0, 0.0, 0.0
+    sq = math.sqrt(disc)
+    x1 = mx + (-bq - sq) * ux
+    z1 = mz + (-bq - sq) * uz
+    x2 = mx + (-bq + sq) * ux
+    z2 = mz + (-bq + sq) * uz
+    if (x1 - refx) ** 2 + (z1 - refz) ** 2 <= (x2 - refx) ** 2 + (z2 - refz) ** 2:
+        px, pz = x1, z1
+    else:
+        px, pz = x2, z2
+    # Angle between the line and the circle's tangent = angle between the radius and the normal.
+    s = abs((px - cx) * ux + (pz - cz) * uz) / r
+    return True, px, pz, s
+
+
+@njit(cache=True)
+def _intersect(ma, mb, refx, refz):
+    """Intersection of two segment models nearest to the reference; (ok, x, z, |sin|)."""
+    ka = ma[0]
+    kb = mb[0]
+    if ka == 0 and kb == 0:
+        cross = ma[3] * mb[4] - ma[4] * mb[3]
+        if abs(cross) < 1e-12:
+            return False, 0.0, 0.0, 0.0
+        dx = mb[1] - ma[1]
+        dz = mb[2] - ma[2]
+        s = (dx * mb[4] - dz * mb[3]) / cross
+        return True, ma[1] + s * ma[3], ma[2] + s * ma[4], abs(cross)
+    if ka == 0 and kb == 1:
+        return _line_circle(ma[1], ma[2], ma[3], ma[4], mb[1], mb[2], mb[3], refx, refz)
+    if ka == 1 and kb == 0:
+        return _line_circle(mb[1], mb[2], mb[3], mb[4], ma[1], ma[2], ma[3], refx, refz)
+    if ka == 1 and kb == 1:
+        dx = mb[1] - ma[1]
+        dz = mb[2] - ma[2]
+        d = math.hypot(dx, dz)
+        if d == 0.0 or d > ma[3] + mb[3] or d < abs(ma[3] - mb[3]):
+            return False, 0.0, 0.0, 0.0
+        a = (ma[3] * ma[3] - mb[3] * mb[3] + d * d) / (2.0 * d)
+        h = math.sqrt(max(ma[3] * ma[3] - a * a, 0.0))
+        bx = ma[1] + a * dx / d
+        bz = ma[2] + a * dz / d
+        x1 = bx + h * dz / d
+        z1 = bz - h * dx / d
+        x2 = bx - h * dz / d
+        z2 = bz + h * dx / d
+        if (x1 - refx) ** 2 + (z1 - refz) ** 2 <= (x2 - refx) ** 2 + (z2 - refz) ** 2:
+            px, pz = x1, z1
+        else:
+            px, pz = x2, z2
+        # Angle between the two radii at the intersection = angle between the tangents.
+        r1x = (px - ma[1]) / ma[3]
+        r1z = (pz - ma[2]) / ma[3]
+        r2x = (px - mb[1]) / mb[3]
+        r2z = (pz - mb[2]) / mb[3]
+        return True, px, pz, abs(r1x * r2z - r1z * r2x)
+    return False, 0.0, 0.0, 0.0
+
+
+@njit(cache=True)
+def _nearest(x, z, n, px, pz):
+    best = -1
+    bd = np.inf
+    for i in range(n):
+        d = (x[i] - px) ** 2 + (z[i] - pz) ** 2
+        if d < bd:
+            bd = d
+            best = i
+    return best, math.sqrt(bd)
+
+
+@njit(cache=True)
+def _nearest_all(x, z, n, cur, idx, dmin):
+    """Index of (and distance to) the valid point nearest to each corner, in one pass."""
+    K = cur.shape[0]
+    for k in range(K):
+        idx[k] = -1
+        dmin[k] = np.inf
+    for i in range(n):
+        for k in range(K):
+            d = (x[i] - cur[k, 0]) ** 2 + (z[i] - cur[k, 1]) ** 2
+            if d < dmin[k]:
+                dmin[k] = d
+                idx[k] = i
+    for k in range(K):
+        dmin[k] = math.sqrt(dmin[k])
+
+
+@njit(cache=True)
+def _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm):
+    """Index range [i0, i1) of segment s and its guard bands, from the corners' nearest points."""
+    guard = prm[2]
+    gfrac = prm[3]
+    lo = seg_lo[s]
+    hi = seg_hi[s]
+    i0 = 0 if lo < 0 else idx[lo] + 1
+    i1 = n if hi < 0 else idx[hi]
+    g_lo = guard
+    g_hi = guard
+    if lo >= 0 and hi >= 0:
+        length = math.hypot(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1])
+        g_lo = min(guard, gfrac * length)
+        g_hi = g_lo
+    return i0, i1, g_lo, g_hi
+
+
+@njit(cache=True)
+def _fit_segments(
+    x, z, n, cur, seg_lo, seg_hi, seg_curve, prm, models, line_models, rms, cnts, used
+):
+    """Assign points to segments by the current corners and fit each one robustly."""
+    window = prm[4]
+    min_pts = int(prm[6])
+    trim_k = prm[7]
+    floor = prm[8]
+    auto_curve = prm[9] > 0.5
+    gain = prm[10]
+    min_curve_rms = prm[11]
+    rmin = prm[12]
+    rmax = prm[13]
+    S = seg_lo.shape[0]
+    bx = np.empty(n)
+    bz = np.empty(n)
+    bi = np.empty(n, np.int64)
+    keep = np.empty(n, np.bool_)
+    keep2 = np.empty(n, np.bool_)
+    for i in range(n):
+        used[i] = -1
+    idx = np.empty(cur.shape[0], np.int64)
+    dmin = np.empty(cur.shape[0])
+    _nearest_all(x, z, n, cur, idx, dmin)
+    for s in range(S):
+        lo = seg_lo[s]
+        hi = seg_hi[s]
+        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm)
+        c = 0
+        for i in range(i0, i1):
+            if lo >= 0:
+                d = math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
+                if d < g_lo or (hi < 0 and d > window):
+                    continue
+            if hi >= 0:
+                d = math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1])
+                if d < g_hi or (lo < 0 and d > window):
+                    continue
+            bx[c] = x[i]
+            bz[c] = z[i]
+            bi[c] = i
+            c += 1
+        models[s, 0] = -1.0
+        line_models[s, 0] = -1.0
+        rms[s] = np.nan
+        cnts[s] = 0
+        if c < min_pts:
+            continue
+        ok, mx, mz, ux, uz, lrms, lcnt = _robust_line(bx, bz, c, keep, trim_k, floor)
+        if not ok or lcnt < min_pts:
+            continue
+        line_models[s, 0] = 0.0
+        line_models[s, 1] = mx
+        line_models[s, 2] = mz
+        line_models[s, 3] = ux
+        line_models[s, 4] = uz
+        models[s, :] = line_models[s, :]
+        rms[s] = lrms
+        cnts[s] = lcnt
+        chosen_circle = False
+        if auto_curve and seg_curve[s] == 1 and c >= max(min_pts, 6) and lrms > min_curve_rms:
+            okc, cx, cz, rad, crms, ccnt = _robust_circle(bx, bz, c, keep2, trim_k, floor)
+            if okc and ccnt >= min_pts and rmin <= rad <= rmax and crms < gain * lrms:
+                models[s, 0] = 1.0
+                models[s, 1] = cx
+                models[s, 2] = cz
+                models[s, 3] = rad
+                models[s, 4] = 0.0
+                rms[s] = crms
+                cnts[s] = ccnt
+                chosen_circle = True
+        for k in range(c):
+            if keep2[k] if chosen_circle else keep[k]:
+                used[bi[k]] = s
+
+
+@njit(cache=True)
+def _bead_mid(model, p2x, p2z, p4x, p4z, cenx, cenz):
+    """P3: half way by arc length from P2 to P4 on the bead model."""
+    mx = 0.5 * (p2x + p4x)
+    mz = 0.5 * (p2z + p4z)
+    if model[0] != 1.0:
+        return mx, mz
+    cx = model[1]
+    cz = model[2]
+    r = model[3]
+    dx = mx - cx
+    dz = mz - cz
+    d = math.hypot(dx, dz)
+    if d < 1e-9 * r:
+        # P2, P4 diametrically opposite: take the perpendicular, towards the bead's points.
+        dx = -(p4z - p2z)
+        dz = p4x - p2x
+        d = math.hypot(dx, dz)
+        if d == 0.0:
+            return mx, mz
+    ux = dx / d
+    uz = dz / d
+    ax, az = cx + r * ux, cz + r * uz
+    bx, bz = cx - r * ux, cz - r * uz
+    if (ax - cenx) ** 2 + (az - cenz) ** 2 <= (bx - cenx) ** 2 + (bz - cenz) ** 2:
+        return ax, az
+    return bx, bz
+
+
+@njit(cache=True)
+def _corners(
+    x,
+    z,
+    n,
+    cur,
+    models,
+    line_models,
+    corner_a,
+    corner_b,
+    bead,
+    seg_lo,
+    seg_hi,
+    used,
+    prm,
+    new,
+    corrected,
+    csin,
+):
+    """New corners from the fits; returns True when the bead collapsed (apex)."""
+    K = corner_a.shape[0]
+    min_sin = prm[14]
+    p2 = seg_lo[bead]
+    p4 = seg_hi[bead]
+    apex = models[bead, 0] < 0.0
+    for k in range(K):
+        new[k, 0] = cur[k, 0]
+        new[k, 1] = cur[k, 1]
+        corrected[k] = False
+        csin[k] = np.nan
+    for k in range(K):
+        a = corner_a[k]
+        b = corner_b[k]
+        if a < 0:
+            continue
+        if apex and (k == p2 or k == p4):
+            a = bead - 1
+            b = bead + 1
+        if models[a, 0] < 0.0 or models[b, 0] < 0.0:
+            continue
+        ok, px, pz, s = _intersect(models[a], models[b], cur[k, 0], cur[k, 1])
+        if not ok or s < min_sin:
+            # A circle that misses (or grazes) its neighbour: fall back to both lines.
+            if line_models[a, 0] < 0.0 or line_models[b, 0] < 0.0:
+                continue
+            ok, px, pz, s = _intersect(line_models[a], line_models[b], cur[k, 0], cur[k, 1])
+            if not ok or s < min_sin:
+                continue
+        new[k, 0] = px
+        new[k, 1] = pz
+        corrected[k] = True
+        csin[k] = s
+    # P3 on the bead.
+    for k in range(K):
+        if corner_a[k] >= 0:
+            continue
+        if apex:
+            if corrected[p2]:
+                new[k, 0] = new[p2, 0]
+                new[k, 1] = new[p2, 1]
+                corrected[k] = True
+            continue
+        if not (corrected[p2] and corrected[p4]):
+            continue
+        cx = 0.0
+        cz = 0.0
+        c = 0
+        for i in range(n):
+            if used[i] == bead:
+                cx += x[i]
+                cz += z[i]
+                c += 1
+        if c == 0:
+            continue
+        px, pz = _bead_mid(
+            models[bead], new[p2, 0], new[p2, 1], new[p4, 0], new[p4, 1], cx / c, cz / c
+        )
+        new[k, 0] = px
+        new[k, 1] = pz
+        corrected[k] = True
+    return apex
+
+
+@njit(cache=True)
+def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bead, prm):
+    n = x.shape[0]
+    K = init.shape[0]
+    S = seg_lo.shape[0]
+    max_iter = int(prm[0])
+    tol = prm[1]
+    guard = prm[2]
+    window = prm[4]
+    span_outer = prm[5]
+    noise_mm = prm[15]
+    noise_k = prm[16]
+    max_shift = prm[17]
+    snap = prm[18]
+
+    cur = init.copy()
+    new = np.empty_like(init)
+    models = np.full((S, 5), -1.0)
+    line_models = np.full((S, 5), -1.0)
+    rms = np.full(S, np.nan)
+    cnts = np.zeros(S, np.int64)
+    used = np.full(n, -1, np.int64)
+    corrected = np.zeros(K, np.bool_)
+    csin = np.full(K, np.nan)
+    converged = False
+    apex = False
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
+        _fit_segments(
+            x, z, n, cur, seg_lo, seg_hi, seg_curve, prm, models, line_models, rms, cnts, used
+        )
+        apex = _corners(
+            x,
+            z,
+            n,
+            cur,
+            models,
+            line_models,
+            corner_a,
+            corner_b,
+            bead,
+            seg_lo,
+            seg_hi,
+            used,
+            prm,
+            new,
+            corrected,
+            csin,
+        )
+        delta = 0.0
+        finite = True
+        for k in range(K):
+            if not (math.isfinite(new[k, 0]) and math.isfinite(new[k, 1])):
+                finite = False
+            delta = max(delta, math.hypot(new[k, 0] - cur[k, 0], new[k, 1] - cur[k, 1]))
+        if not finite:
+            break
+        cur[:, :] = new
+        if delta < tol:
+            converged = True
+            break
+        # A corner that has run off is not coming back: stop early, the guard rejects it.
+        far = False
+        for k in range(K):
+            if math.hypot(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > 3.0 * max_shift:
+                far = True
+        if far:
+            break
+
+    # ---- guard ----
+    reason = 0
+    n_corr = 0
+    for k in range(K):
+        if corrected[k]:
+            n_corr += 1
+        if not (math.isfinite(cur[k, 0]) and math.isfinite(cur[k, 1])):
+            reason = 5
+    if reason == 0 and n_corr == 0:
+        reason = 4
+    if reason == 0:
+        for k in range(K):
+            if math.hypot(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > max_shift:
+                reason = 1
+                break
+    idx = np.empty(K, np.int64)
+    dmin = np.empty(K)
+    _nearest_all(x, z, n, cur, idx, dmin)
+    if reason == 0:
+        for k in range(K):
+            if dmin[k] > snap:
+                reason = 3
+        for k in range(1, K):
+            if reason == 0 and idx[k] < idx[k - 1]:
+                reason = 2
+
+    # ---- segment labels, residual scale, noise flags, coverage ----
+    labels = np.zeros(n, np.int64)
+    gl = np.zeros(S)
+    gh = np.zeros(S)
+    for s in range(S):
+        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm)
+        gl[s] = g_lo
+        gh[s] = g_hi
+        if s == 0:
+            i0 = 0
+        if s == S - 1:
+            i1 = n
+        for i in range(max(i0 - 1, 0), min(i1 + 1, n)):
+            labels[i] = s
+    # Points at a bounding corner's nearest index: give them the lower segment (set above first).
+    dist = np.empty(n)
+    ss = 0.0
+    cnt = 0
+    for i in range(n):
+        s = labels[i]
+        d = _model_dist(models[s], x[i], z[i])
+        if s > 0:
+            d = min(d, _model_dist(models[s - 1], x[i], z[i]))
+        if s < S - 1:
+            d = min(d, _model_dist(models[s + 1], x[i], z[i]))
+        dist[i] = d
+        if used[i] >= 0:
+            dd = _model_dist(models[used[i]], x[i], z[i])
+            ss += dd * dd
+            cnt += 1
+    rms_all = math.sqrt(ss / cnt) if cnt > 0 else np.nan
+    # The fitted points are trimmed inliers already, so their RMS is a robust residual scale.
+    sigma = rms_all if cnt > 0 else 0.0
+    thr = max(noise_mm, noise_k * sigma)
+    noise = np.zeros(n, np.bool_)
+    for i in range(n):
+        if not (dist[i] > thr):
+            continue
+        t = thr
+        s = labels[i]
+        # Points on a rounded toe (inside a guard band) sit off both fits by up to about the
+        # rounding radius: only flag them when they are farther than the guard band itself.
+        for k in range(K):
+            if math.hypot(x[i] - cur[k, 0], z[i] - cur[k, 1]) < 1.5 * guard:
+                t = max(thr, guard)
+                break
+        lo = seg_lo[s]
+        hi = seg_hi[s]
+        if lo < 0 and math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1]) > window:
+            t = 3.0 * thr
+        if hi < 0 and math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1]) > window:
+            t = 3.0 * thr
+        if dist[i] > t:
+            noise[i] = True
+
+    # Coverage: gap-free length of fitted points over the segment's expected length.
+    nst = 0
+    steps = np.empty(n // 4 + 1)
+    for i in range(0, n - 1, 4):
+        steps[nst] = math.hypot(x[i + 1] - x[i], z[i + 1] - z[i])
+        nst += 1
+    spacing = np.median(steps[:nst]) if nst > 0 else 0.0
+    max_gap = 3.0 * spacing
+    covered = np.zeros(S)
+    prev = np.full(S, -1, np.int64)
+    for i in range(n):
+        s = used[i]
+        if s < 0:
+            continue
+        j = prev[s]
+        if j >= 0 and i - j <= 3:
+            st = math.hypot(x[i] - x[j], z[i] - z[j])
+            if st <= max_gap:
+                covered[s] += st
+        prev[s] = i
+    cov = np.zeros(S)
+    for s in range(S):
+        lo = seg_lo[s]
+        hi = seg_hi[s]
+        if lo >= 0 and hi >= 0:
+            span = math.hypot(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1]) - gl[s] - gh[s]
+        else:
+            span = span_outer
+        if span <= spacing:
+            cov[s] = 1.0 if cnts[s] > 0 else 0.0
+        else:
+            cov[s] = min(1.0, covered[s] / span)
+    return (
+        cur,
+        corrected,
+        csin,
+        models,
+        rms,
+        cnts,
+        used,
+        labels,
+        noise,
+        cov,
+        rms_all,
+        it,
+        converged,
+        reason,
+        apex,
+    )
+
+
+@njit(cache=True)
+def _smooth_share(x, z, tol):
+    """Largest share of the points within ``tol`` of one robust line or one robust circle."""
+    n = x.shape[0]
+    if n < 3:
+        return 1.0
+    keep = np.empty(n, np.bool_)
+    ok, mx, mz, ux, uz, _rms, _n = _robust_line(x, z, n, keep, 3.0, tol)
+    best = 0.0
+    if ok:
+        c = 0
+        for i in range(n):
+            if abs(-(x[i] - mx) * uz + (z[i] - mz) * ux) <= tol:
+                c += 1
+        best = c / n
+    if best >= 0.999:
+        return best
+    # Trimmed algebraic circle: cheap, and close enough to decide "one smooth arc or not".
+    for i in range(n):
+        keep[i] = True
+    for _ in range(4):
+        okc, cx, cz, r, _cnt = _kasa(x, z, keep, n)
+        if not okc:
+            break
+        c = 0
+        for i in range(n):
+            d = abs(math.hypot(x[i] - cx, z[i] - cz) - r)
+            keep[i] = d <= 3.0 * tol
+            if d <= tol:
+                c += 1
+        best = max(best, c / n)
+    return best
+
+
+def smooth_share(profile: np.ndarray, tol_mm: float = 0.3) -> float:
+    """Share of a profile's valid points within ``tol_mm`` of a single robust line or circle.
+
+    Close to 1 for a flat plate or a lone curved surface (no groove in view); a groove's corners
+    leave a large share of its points off any one line or circle.
+
+    Parameters
+    ----------
+    profile : ndarray, shape (M, 2)
+        [x, z] mm, NaN = invalid.
+    tol_mm : float
+        Distance counted as "on the model", mm.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 1.0 for fewer than three valid points.
+    """
+    p = np.asarray(profile, dtype=np.float64)
+    v = p[np.isfinite(p).all(axis=1)]
+    return float(
+        _smooth_share(np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), tol_mm)
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Python API
+# --------------------------------------------------------------------------------------------
+_DEFAULT = CorrectionParams()
+
+
+def _groove(groove_type: str | GrooveType) -> GrooveType:
+    return groove_type if isinstance(groove_type, GrooveType) else get_groove(groove_type)
+
+
+def _empty_result(
+    profile: np.ndarray, init: np.ndarray, groove: GrooveType, reason: int
+) -> CorrectionResult:
+    segs = groove.segment_names
+    return CorrectionResult(
+        points=init.copy(),
+        noise_mask=np.zeros(len(profile), bool),
+        segment_rms={s: float("nan") for s in segs},
+        rms_mm=float("nan"),
+        iterations=0,
+        converged=False,
+        rejected=True,
+        reason=REASONS[reason],
+        coverage={s: 0.0 for s in segs},
+        initial=init.copy(),
+        corrected=np.zeros(len(init), bool),
+        corner_sin=np.full(len(init), np.nan),
+        segment_kind={s: "none" for s in segs},
+        segment_points={s: 0 for s in segs},
+        labels=np.full(len(profile), -1, np.int64),
+        models=np.full((len(segs), 5), -1.0),
+    )
+
+
+def correct_corners(
+    profile: np.ndarray,
+    initial: np.ndarray,
+    groove_type: str | GrooveType,
+    params: CorrectionParams | None = None,
+) -> CorrectionResult:
+    """Refine feature-point estimates by iterative least-squares fits of the groove's segments.
+
+    Parameters
+    ----------
+    profile : ndarray, shape (M, 2)
+        Measured profile [x, z] in the sensor frame, mm, in scanner column order; rows with a
+        non-finite value are invalid and ignored.
+    initial : ndarray, shape (K, 2)
+        Initial feature points (mm), ordered as ``groove_type.point_names``; the CNN's output.
+    groove_type : str or GrooveType
+        ``"tjoint"`` or ``"vgroove"``.
+    params : CorrectionParams, optional
+        Settings; the defaults suit a scanCONTROL 26xx-100 (point spacing ≈ 0.16 mm).
+
+    Returns
+    -------
+    CorrectionResult
+        Corrected points (the initial ones when ``rejected``), noise mask, per-segment residuals and
+        coverage, and the guard's verdict.
+
+    Raises
+    ------
+    ValueError
+        For a profile that is not (M, 2), an estimate that is not (K, 2) for the groove type, or an
+        unknown groove type. A non-finite estimate or too few points is not an error: the result is
+        ``rejected`` with the reason.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from weldgroove.simulate.profile2d import scan_polyline
+    >>> v = np.array([[-60, 200], [-5, 240], [-2, 252], [2, 252], [5, 240], [60, 200.0]])
+    >>> profile, _ = scan_polyline(v)
+    >>> truth = v[1:5].tolist()
+    >>> truth.insert(2, [0.0, 252.0])
+    >>> truth = np.array(truth)
+    >>> res = correct_corners(profile, truth + 0.8, "vgroove")
+    >>> bool(np.abs(res.points - truth).max() < 0.01)
+    True
+    """
+    groove = _groove(groove_type)
+    params = params or _DEFAULT
+    p = np.asarray(profile, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"profile must have shape (M, 2), got {p.shape}")
+    init = np.asarray(initial, dtype=np.float64)
+    if init.shape != (groove.num_points, 2):
+        raise ValueError(
+            f"initial estimate must have shape ({groove.num_points}, 2) for groove type "
+            f"{groove.name!r}, got {init.shape}"
+        )
+    if not np.isfinite(init).all():
+        return _empty_result(p, init, groove, 6)
+    valid = np.isfinite(p).all(axis=1)
+    n_valid = int(valid.sum())
+    if n_valid < params.min_segment_points * len(groove.segment_names):
+        return _empty_result(p, init, groove, 7)
+    xz = p[valid]
+    x = np.ascontiguousarray(xz[:, 0])
+    z = np.ascontiguousarray(xz[:, 1])
+    t = _tables(groove)
+    (
+        pts,
+        corrected,
+        csin,
+        models,
+        rms,
+        cnts,
+        _used,
+        labels_v,
+        noise_v,
+        cov,
+        rms_all,
+        it,
+        converged,
+        reason,
+        apex,
+    ) = _correct_kernel(
+        x,
+        z,
+        np.ascontiguousarray(init),
+        t.seg_lo,
+        t.seg_hi,
+        t.seg_curve,
+        t.corner_a,
+        t.corner_b,
+        t.bead,
+        params._array(),
+    )
+    segs = groove.segment_names
+    noise = np.zeros(len(p), bool)
+    noise[valid] = noise_v
+    labels = np.full(len(p), -1, np.int64)
+    labels[valid] = labels_v
+    rejected = reason != 0
+    return CorrectionResult(
+        points=init.copy() if rejected else pts,
+        noise_mask=noise,
+        segment_rms={s: float(rms[i]) for i, s in enumerate(segs)},
+        rms_mm=float(rms_all),
+        iterations=int(it),
+        converged=bool(converged),
+        rejected=rejected,
+        reason=REASONS[int(reason)],
+        coverage={s: float(cov[i]) for i, s in enumerate(segs)},
+        initial=init.copy(),
+        corrected=np.zeros(len(init), bool) if rejected else corrected,
+        corner_sin=csin,
+        segment_kind={s: _KIND_NAMES[int(models[i, 0])] for i, s in enumerate(segs)},
+        segment_points={s: int(cnts[i]) for i, s in enumerate(segs)},
+        labels=labels,
+        models=models,
+        apex=bool(apex),
+    )
+
+
+_WARM = False
+
+
+def warmup() -> None:
+    """Compile (or load from the on-disk cache) the numba kernels, so the first profile is fast.
+
+    Idempotent; takes a few seconds on a cold cache, well under one when cached.
+    """
+    global _WARM
+    if _WARM:
+        return
+    v = np.array([[-60, 200], [-5, 240], [-2, 252], [2, 252], [5, 240], [60, 200.0]])
+    s = np.linspace(-40.0, 40.0, 640)
+    zz = np.interp(s, v[:, 0], v[:, 1])
+    profile = np.c_[s, zz]
+    truth = np.array([[-5, 240], [-2, 252], [0, 252], [2, 252], [5, 240.0]])
+    correct_corners(profile, truth + 0.3, "vgroove")
+    # The T-joint template uses the circle branches too.
+    ang = np.linspace(0.0, 0.6, 200)
+    leg = np.c_[10 + 100 * np.sin(ang), 252 - 100 * (1 - np.cos(ang)) - 12 * 0]
+    prof = np.r_[
+        np.c_[np.linspace(-40, -6, 200), np.linspace(230, 240, 200)],
+        np.c_[np.linspace(-6, -2, 40), np.linspace(240, 250, 40)],
+        np.c_[np.linspace(-2, 9.9, 200), 250 + 0.5 * np.sin(np.linspace(0, np.pi, 200))],
+        leg,
+    ]
+    correct_corners(
+        prof, np.array([[-6, 240], [-2, 250], [4, 250.5], [10, 252], [20, 250.0]]), "tjoint"
+    )
+    smooth_share(prof)
+    _WARM = True

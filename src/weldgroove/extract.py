@@ -1,0 +1,546 @@
+"""FeatureExtractor: the public entry point for inference — CNN, then corner correction.
+
+>>> from weldgroove import FeatureExtractor  # doctest: +SKIP
+>>> fx = FeatureExtractor.pretrained("tjoint-v1")  # doctest: +SKIP
+>>> res = fx(profile)  # (640, 2) mm -> GrooveFeatures  # doctest: +SKIP
+>>> res.status, res.points  # doctest: +SKIP
+
+Per profile: validate and sanitise the input (:func:`prepare_profile`), run the initial estimator
+(the CNN; batched in :meth:`FeatureExtractor.batch`), correct the corners
+(:func:`weldgroove.correct.correct_corners`) and decide the status from the evidence
+(:func:`decide_status`). The extractor holds no per-profile state, so one instance may serve several
+threads (onnxruntime sessions are thread-safe for ``run``).
+
+Statuses (DESIGN.md), decided in this order:
+
+``invalid_input``
+    Not an (M, 2) array of real numbers (wrong shape, non-numeric dtype, not array-like).
+``too_few_points``
+    Fewer than ``min_valid_points`` valid points (all NaN, one point, a dropout).
+``no_groove``
+    The valid points lie on one line or one circle (flat plate, a lone leg surface), the groove's
+    sides have no points (the profile misses the groove), or the corrected groove is shallower than
+    ``min_depth_mm``.
+``correction_rejected``
+    The correction's guard tripped (a corner ran off, order broken, corner far from the data); the
+    CNN's estimate is returned.
+``low_confidence``
+    Points were placed, but some evidence is weak: a segment poorly covered or badly fitted, a
+    corner ill-conditioned, a large share of noise points, a point kept uncorrected, a large
+    correction, no convergence, a bead-less T-joint root, or no estimate from the model.
+``ok``
+    None of the above.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from .correct import CorrectionParams, CorrectionResult, correct_corners, smooth_share, warmup
+from .features import GrooveFeatures, Status, failed
+from .grooves import GrooveType, get_groove
+
+__all__ = [
+    "METHODS",
+    "ExtractorParams",
+    "FeatureExtractor",
+    "InitialEstimator",
+    "decide_status",
+    "make_extractor",
+    "prepare_profile",
+]
+
+METHODS = ("cnn", "cnn-only", "ransac", "ransac-conventional", "derivative")
+
+
+@runtime_checkable
+class InitialEstimator(Protocol):
+    """Anything that maps profiles (N, M, 2) mm to points (N, K, 2) mm, NaN rows for none.
+
+    :class:`weldgroove.model.runtime.OnnxGrooveModel` is one; tests use perturbed ground truth.
+    Optional attributes ``groove_type`` and ``point_names`` are checked against the extractor's.
+    """
+
+    def predict(self, profiles: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class ExtractorParams:
+    """Evidence thresholds behind the statuses. Lengths in mm.
+
+    Parameters
+    ----------
+    correction : CorrectionParams
+        Settings of the corner correction.
+    min_valid_points : int
+        Fewer valid points give ``too_few_points``.
+    max_abs_mm : float
+        Coordinates beyond ±this are treated as invalid points (corrupt values, wrong units).
+    flat_tol_mm, flat_share : float
+        ``no_groove`` when at least ``flat_share`` of the valid points lie within ``flat_tol_mm`` of
+        one line or one circle.
+    min_side_coverage : float
+        ``no_groove`` when every groove side (T-joint: the bevel; V-groove: both bevels) has less
+        coverage than this.
+    min_depth_mm : float
+        ``no_groove`` when P3 lies closer than this to the line P1–P5.
+    min_coverage : float
+        Every segment needs at least this coverage for ``ok`` (the bead of an open V root excepted).
+    max_segment_rms_mm : float
+        Every fitted segment's RMS residual must stay below this for ``ok``.
+    min_corner_sin : float
+        |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
+    max_noise_share : float
+        At most this share of the valid points may be flagged as noise for ``ok``.
+    max_ok_shift_mm : float
+        A correction that moved a point farther than this from the CNN's estimate is not ``ok``
+        (one of the two is off); farther than ``correction.max_shift_mm`` is rejected.
+    agree_mm : float
+        ``cnn-only``: the CNN's points must lie within this of the corrected ones for ``ok``.
+    """
+
+    correction: CorrectionParams = field(default_factory=CorrectionParams)
+    min_valid_points: int = 40
+    max_abs_mm: float = 1.0e4
+    flat_tol_mm: float = 0.3
+    flat_share: float = 0.95
+    min_side_coverage: float = 0.2
+    min_depth_mm: float = 1.0
+    min_coverage: float = 0.5
+    max_segment_rms_mm: float = 0.25
+    min_corner_sin: float = 0.17
+    max_noise_share: float = 0.3
+    max_ok_shift_mm: float = 2.0
+    agree_mm: float = 0.75
+
+    def __post_init__(self) -> None:
+        if self.min_valid_points < 3:
+            raise ValueError(
+                f"ExtractorParams.min_valid_points must be >= 3, got {self.min_valid_points}"
+            )
+        for name in (
+            "max_abs_mm",
+            "flat_tol_mm",
+            "max_segment_rms_mm",
+            "max_ok_shift_mm",
+            "agree_mm",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"ExtractorParams.{name} must be finite and > 0, got {v}")
+        for name in ("flat_share", "min_side_coverage", "min_coverage", "max_noise_share"):
+            v = getattr(self, name)
+            if not (0 <= v <= 1):
+                raise ValueError(f"ExtractorParams.{name} must be in [0, 1], got {v}")
+
+
+def prepare_profile(
+    profile: Any, mirror: bool = False, max_abs_mm: float = 1.0e4
+) -> tuple[np.ndarray | None, int, int, str]:
+    """Validate and sanitise one profile for the extractor; never raises.
+
+    Parameters
+    ----------
+    profile : array_like, shape (M, 2)
+        [x, z] mm in column order. Anything else is reported, not raised.
+    mirror : bool
+        Mirror x → −x (and reverse the column order) for a scanner mounted the other way round.
+    max_abs_mm : float
+        Coordinates beyond ±this count as invalid points.
+
+    Returns
+    -------
+    profile : ndarray, shape (M, 2), or None
+        float64 copy with every invalid row (NaN, ±Inf, out of range) set to NaN in both columns;
+        None when the input is not a profile at all.
+    n_rows : int
+        M (0 when the input has no usable first dimension).
+    n_valid : int
+        Valid points.
+    message : str
+        Why the input is invalid (empty otherwise), naming the shape or dtype received.
+    """
+    if isinstance(profile, np.ndarray):
+        arr = profile
+    else:
+        try:
+            arr = np.asarray(profile)
+        except (TypeError, ValueError, OverflowError) as exc:
+            return None, 0, 0, f"not an array of numbers ({type(profile).__name__}: {exc})"
+    n_rows = int(arr.shape[0]) if arr.ndim >= 1 else 0
+    if arr.dtype.kind not in "iuf":
+        return None, n_rows, 0, f"profile dtype must be integer or float, got {arr.dtype}"
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        return None, n_rows, 0, f"profile must have shape (M, 2), got {arr.shape}"
+    p = np.array(arr, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(p) <= max_abs_mm).all(axis=1)
+    p[bad] = np.nan
+    if mirror:
+        p = p[::-1].copy()
+        p[:, 0] = -p[:, 0]
+    return p, n_rows, int(n_rows - bad.sum()), ""
+
+
+def _inner_segments(groove: GrooveType) -> tuple[str, ...]:
+    return ("bevel",) if groove.name == "tjoint" else ("left_bevel", "right_bevel")
+
+
+def decide_status(
+    corr: CorrectionResult,
+    groove: GrooveType,
+    n_valid: int,
+    params: ExtractorParams,
+    method: str = "cnn",
+) -> tuple[Status, str]:
+    """Status and message of a profile from the correction's evidence.
+
+    Parameters
+    ----------
+    corr : CorrectionResult
+        The correction of the initial estimate.
+    groove : GrooveType
+        The groove type.
+    n_valid : int
+        Valid points of the profile.
+    params : ExtractorParams
+        Thresholds.
+    method : {"cnn", "cnn-only"}
+        ``"cnn-only"`` judges the initial (CNN) points: they must agree with the corrected ones.
+
+    Returns
+    -------
+    status : Status
+    message : str
+        The first reason for a non-``ok`` status, naming the value and its threshold.
+    """
+    sides = _inner_segments(groove)
+    if all(corr.coverage[s] < params.min_side_coverage for s in sides):
+        names = " and ".join(sides)
+        return Status.NO_GROOVE, f"no points on the groove's {names}: the profile misses the groove"
+    if corr.rejected:
+        if method == "cnn-only":
+            return Status.LOW_CONFIDENCE, f"corner fits do not confirm the CNN ({corr.reason})"
+        return Status.CORRECTION_REJECTED, corr.reason
+    pts = corr.points
+    a, b, c = pts[0], pts[-1], pts[2]
+    ab = b - a
+    L = float(np.hypot(*ab))
+    depth = abs(ab[0] * (c[1] - a[1]) - ab[1] * (c[0] - a[0])) / L if L > 0 else 0.0
+    if depth < params.min_depth_mm:
+        return Status.NO_GROOVE, (
+            f"groove depth {depth:.2f} mm (P3 to the line P1–P5) is below {params.min_depth_mm} mm"
+        )
+    names = groove.point_names
+    if not corr.corrected.all():
+        kept = ", ".join(n for n, ok in zip(names, corr.corrected, strict=True) if not ok)
+        return Status.LOW_CONFIDENCE, f"{kept} kept from the CNN: too few points to fit"
+    if groove.name == "tjoint" and corr.apex:
+        return Status.LOW_CONFIDENCE, "no root bead found between the bevel and the leg"
+    for s in groove.segment_names:
+        if s == "bead" and corr.apex:
+            continue
+        cov = corr.coverage[s]
+        if cov < params.min_coverage:
+            return Status.LOW_CONFIDENCE, (
+                f"segment {s} covered {cov:.0%}, below {params.min_coverage:.0%}"
+            )
+        r = corr.segment_rms[s]
+        if not (r <= params.max_segment_rms_mm):
+            return Status.LOW_CONFIDENCE, (
+                f"segment {s} fit rms {r:.3f} mm above {params.max_segment_rms_mm} mm"
+            )
+    for k, s in enumerate(corr.corner_sin):
+        if np.isfinite(s) and s < params.min_corner_sin:
+            return Status.LOW_CONFIDENCE, (
+                f"{names[k]} ill-conditioned: its fits meet at {math.degrees(math.asin(s)):.1f}°"
+            )
+    share = corr.noise_mask.sum() / max(n_valid, 1)
+    if share > params.max_noise_share:
+        return Status.LOW_CONFIDENCE, (
+            f"{share:.0%} of the points are noise, above {params.max_noise_share:.0%}"
+        )
+    shift = corr.shift_mm
+    if method == "cnn-only":
+        k = int(np.argmax(shift))
+        if shift[k] > params.agree_mm:
+            return Status.LOW_CONFIDENCE, (
+                f"{names[k]} is {shift[k]:.2f} mm from the corner fits (> {params.agree_mm} mm)"
+            )
+    else:
+        k = int(np.argmax(shift))
+        if shift[k] > params.max_ok_shift_mm:
+            return Status.LOW_CONFIDENCE, (
+                f"correction moved {names[k]} by {shift[k]:.2f} mm (> {params.max_ok_shift_mm} mm)"
+            )
+    if not corr.converged:
+        return Status.LOW_CONFIDENCE, f"correction did not converge in {corr.iterations} rounds"
+    return Status.OK, ""
+
+
+class FeatureExtractor:
+    """Feature points of weld-groove profiles: an initial estimator (the CNN), then correction.
+
+    Parameters
+    ----------
+    model : InitialEstimator, optional
+        Maps profiles (N, M, 2) to points (N, K, 2), e.g.
+        :class:`weldgroove.model.runtime.OnnxGrooveModel`; default the shipped ``"tjoint-v1"``.
+    method : {"cnn", "cnn-only"}
+        ``"cnn"``: network + corner correction. ``"cnn-only"``: the network's points, with the
+        correction run only as evidence for the status.
+    mirror : bool
+        The scanner is mounted the other way round (brace on +x): x → −x on the way in and out.
+    params : ExtractorParams, optional
+        Status thresholds and correction settings.
+    groove_type : str, optional
+        Needed only when ``model`` has no ``groove_type`` attribute; default ``"tjoint"``.
+
+    Examples
+    --------
+    >>> fx = FeatureExtractor.pretrained("tjoint-v1")  # doctest: +SKIP
+    >>> res = fx(profile)  # doctest: +SKIP
+    >>> [r.status.value for r in fx.batch(profiles)]  # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        model: InitialEstimator | None = None,
+        method: str = "cnn",
+        mirror: bool = False,
+        params: ExtractorParams | None = None,
+        groove_type: str | None = None,
+    ) -> None:
+        if method not in ("cnn", "cnn-only"):
+            raise ValueError(
+                f"FeatureExtractor method must be 'cnn' or 'cnn-only', got {method!r} "
+                "(make_extractor() builds the baselines)"
+            )
+        if model is None:
+            from .model.runtime import OnnxGrooveModel
+
+            model = OnnxGrooveModel.load("tjoint-v1")
+        if not callable(getattr(model, "predict", None)):
+            raise TypeError(
+                f"model must have a predict(profiles) method, got {type(model).__name__}"
+            )
+        model_groove = getattr(model, "groove_type", None)
+        if groove_type is not None and model_groove is not None and groove_type != model_groove:
+            raise ValueError(
+                f"groove_type {groove_type!r} does not match the model's {model_groove!r}"
+            )
+        self.groove = get_groove(groove_type or model_groove or "tjoint")
+        names = getattr(model, "point_names", None)
+        if names is not None and tuple(names) != self.groove.point_names:
+            raise ValueError(
+                f"model point names {tuple(names)} do not match groove type "
+                f"{self.groove.name!r} {self.groove.point_names}"
+            )
+        self.model = model
+        self.method = method
+        self.mirror = bool(mirror)
+        self.params = params or ExtractorParams()
+        warmup()
+
+    @classmethod
+    def pretrained(cls, name: str = "tjoint-v1", **kwargs: Any) -> FeatureExtractor:
+        """An extractor around a shipped model (or a path to ``NAME.onnx``), checked on load.
+
+        ``kwargs`` go to the constructor (``method``, ``mirror``, ``params``). Raises
+        :class:`weldgroove.model.runtime.ModelError` for a missing or corrupted model.
+        """
+        from .model.runtime import OnnxGrooveModel
+
+        return cls(model=OnnxGrooveModel.load(name), **kwargs)
+
+    def __repr__(self) -> str:
+        return (
+            f"FeatureExtractor(model={self.model!r}, method={self.method!r}, "
+            f"mirror={self.mirror}, groove_type={self.groove.name!r})"
+        )
+
+    # ------------------------------------------------------------------------------------------
+    def __call__(self, profile: np.ndarray) -> GrooveFeatures:
+        """Feature points of one profile (M, 2) mm. Never raises on bad profile data."""
+        return self.batch([profile])[0]
+
+    def batch(self, profiles: np.ndarray | Sequence[np.ndarray]) -> list[GrooveFeatures]:
+        """Feature points of many profiles: one batched network call, then per-profile correction.
+
+        Parameters
+        ----------
+        profiles : ndarray (N, M, 2) or sequence of (M, 2) array_like
+            A bad profile gets its status; it never stops the batch.
+
+        Returns
+        -------
+        list of GrooveFeatures
+            One per profile, in order. ``timings_ms`` holds ``prepare``, ``cnn`` (the batch's
+            network time divided by the batch size), ``correct`` and ``total`` per profile.
+        """
+        t_start = time.perf_counter()
+        if isinstance(profiles, np.ndarray) and profiles.ndim == 2:
+            raise ValueError(
+                f"batch() takes (N, M, 2) profiles; got one profile {profiles.shape}: call fx(profile)"
+            )
+        items = list(profiles)
+        prm = self.params
+        groove = self.groove
+        k = groove.num_points
+        out: list[GrooveFeatures | None] = [None] * len(items)
+        ready: dict[int, list[tuple[int, np.ndarray, int, float]]] = {}
+        for i, raw in enumerate(items):
+            t0 = time.perf_counter()
+            p, m, n_valid, msg = prepare_profile(raw, self.mirror, prm.max_abs_mm)
+            if p is None:
+                out[i] = self._fail(Status.INVALID_INPUT, k, m, msg, t0)
+                continue
+            if n_valid < prm.min_valid_points:
+                out[i] = self._fail(
+                    Status.TOO_FEW_POINTS,
+                    k,
+                    m,
+                    f"{n_valid} valid points, need {prm.min_valid_points}",
+                    t0,
+                )
+                continue
+            share = smooth_share(p, prm.flat_tol_mm)
+            if share >= prm.flat_share:
+                out[i] = self._fail(
+                    Status.NO_GROOVE,
+                    k,
+                    m,
+                    f"{share:.0%} of the points lie within {prm.flat_tol_mm} mm of one line or "
+                    "circle: no groove in view",
+                    t0,
+                )
+                continue
+            ready.setdefault(len(p), []).append((i, p, n_valid, (time.perf_counter() - t0) * 1e3))
+        for group in ready.values():
+            stack = np.stack([g[1] for g in group])
+            t0 = time.perf_counter()
+            initial = np.asarray(self.model.predict(stack), dtype=np.float64)
+            cnn_ms = (time.perf_counter() - t0) * 1e3 / len(group)
+            if initial.shape != (len(group), k, 2):
+                raise ValueError(
+                    f"{type(self.model).__name__}.predict returned shape {initial.shape}, "
+                    f"expected {(len(group), k, 2)}"
+                )
+            for (i, p, n_valid, prep_ms), init in zip(group, initial, strict=True):
+                out[i] = self._finish(p, init, n_valid, prep_ms, cnn_ms)
+        if len(items) == 1:
+            only = out[0]
+            assert only is not None
+            only.timings_ms["total"] = (time.perf_counter() - t_start) * 1e3
+        return [r for r in out if r is not None]
+
+    # ------------------------------------------------------------------------------------------
+    def _fail(self, status: Status, k: int, m: int, msg: str, t0: float) -> GrooveFeatures:
+        ms = (time.perf_counter() - t0) * 1e3
+        return failed(
+            status, self.groove.name, k, m, self.method, msg, {"prepare": ms, "total": ms}
+        )
+
+    def _finish(
+        self, p: np.ndarray, init: np.ndarray, n_valid: int, prep_ms: float, cnn_ms: float
+    ) -> GrooveFeatures:
+        t0 = time.perf_counter()
+        groove = self.groove
+        timings = {"prepare": prep_ms, "cnn": cnn_ms}
+        if not np.isfinite(init).all():
+            timings["correct"] = 0.0
+            timings["total"] = prep_ms + cnn_ms
+            res = failed(
+                Status.LOW_CONFIDENCE,
+                groove.name,
+                groove.num_points,
+                len(p),
+                self.method,
+                "the network gave no estimate for this profile",
+                timings,
+            )
+            return res
+        corr = correct_corners(p, init, groove, self.params.correction)
+        status, msg = decide_status(corr, groove, n_valid, self.params, self.method)
+        points = corr.points if self.method == "cnn" else init.copy()
+        noise = corr.noise_mask
+        initial = init.copy()
+        if self.mirror:
+            points = points.copy()
+            points[:, 0] = -points[:, 0]
+            initial[:, 0] = -initial[:, 0]
+            noise = noise[::-1].copy()
+        timings["correct"] = (time.perf_counter() - t0) * 1e3
+        timings["total"] = prep_ms + cnn_ms + timings["correct"]
+        return GrooveFeatures(
+            points=points,
+            status=status,
+            groove_type=groove.name,
+            noise_mask=noise,
+            segment_rms=dict(corr.segment_rms),
+            rms_mm=corr.rms_mm,
+            method=self.method,
+            initial=initial,
+            timings_ms=timings,
+            message=msg,
+        )
+
+
+def make_extractor(
+    method: str,
+    model: InitialEstimator | str | None = None,
+    groove_type: str = "tjoint",
+    mirror: bool = False,
+    seed: int = 0,
+) -> Any:
+    """An extractor for a method name, all with ``__call__(profile)`` and ``.batch(profiles)``.
+
+    Parameters
+    ----------
+    method : {"cnn", "cnn-only", "ransac", "ransac-conventional", "derivative"}
+        The network with or without correction, or a baseline (:mod:`weldgroove.baselines`).
+    model : InitialEstimator or str, optional
+        For the CNN methods: an estimator, or a shipped model name / ONNX path
+        (default ``"tjoint-v1"``).
+    groove_type : str
+        For the baselines (the CNN methods take it from the model).
+    mirror : bool
+        For the CNN methods: scanner mounted the other way round.
+    seed : int
+        RANSAC hypothesis seed.
+
+    Raises
+    ------
+    ValueError
+        An unknown method, naming the known ones.
+    """
+    if method in ("cnn", "cnn-only"):
+        if model is None or isinstance(model, str):
+            from .model.runtime import OnnxGrooveModel
+
+            model = OnnxGrooveModel.load(model or "tjoint-v1")
+        return FeatureExtractor(model=model, method=method, mirror=mirror)
+    if method in ("ransac", "ransac-conventional"):
+        from .baselines import RansacExtractor
+
+        return RansacExtractor(
+            groove_type=groove_type, seed=seed, conventional=method == "ransac-conventional"
+        )
+    if method == "derivative":
+        from . import baselines
+
+        try:
+            cls = baselines.DerivativeExtractor  # type: ignore[attr-defined]
+        except AttributeError:
+            raise ValueError(
+                "method 'derivative' needs weldgroove.baselines.DerivativeExtractor, which this "
+                "installation does not provide yet"
+            ) from None
+        return cls(groove_type=groove_type)
+    raise ValueError(f"unknown method {method!r}; known methods: {', '.join(METHODS)}")

@@ -1,0 +1,400 @@
+"""Profile files in, feature files out (DESIGN.md, "Profile files for extract").
+
+Readers return a :class:`ProfileSet`: profiles (N, M, 2) float64 in mm in the project convention
+(NaN in both columns = invalid), with a name per profile. Formats:
+
+- **CSV long**: header ``profile,x,z`` (optional ``intensity``), one row a point, profile ids in
+  any text; rows of one profile need not be contiguous, points keep their file order; profiles of
+  different lengths are padded with invalid points to the longest.
+- **CSV wide**: one profile a row of z values (an optional non-numeric header line is skipped);
+  x is made from ``x_pitch``: x_j = (j − (M − 1)/2)·pitch, centred on the optical axis.
+- **NumPy** ``.npy``: (M, 2) or (N, M, 2).
+- **HDF5** dataset files (:func:`weldgroove.io.dataset.load_dataset`), the ``profiles`` dataset.
+
+Vendor conventions, converted on the way in:
+
+- empty cells, ``nan``, ``+inf``/``-inf`` → invalid (ROS drivers publish +Inf for "no point");
+- ``zero_invalid=True`` → z = 0 is invalid (the scanCONTROL SDK reports "no reflection" as
+  x = z = 0); off by default, because z = 0 is a valid height in a reference-plane frame;
+- ``units="m"`` scales metres to mm; ``units="auto"`` (default) takes a file as metres when every
+  finite coordinate has |value| < 1.5 — a profile in mm that small would be under 3 mm wide, while
+  the 26xx-100's field in metres is |x| < 0.08, z < 0.4 — and otherwise as mm.
+
+A file that cannot be read raises :class:`ProfileFileError` whose message is one line,
+``file:line: reason`` (``file: reason`` where no line applies).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..features import GrooveFeatures
+
+__all__ = [
+    "FORMATS",
+    "ProfileFileError",
+    "ProfileSet",
+    "apply_conventions",
+    "feature_columns",
+    "read_profiles",
+    "write_features",
+]
+
+FORMATS = ("auto", "csv-long", "csv-wide", "npy", "h5")
+_METRE_LIMIT = 1.5
+
+
+class ProfileFileError(ValueError):
+    """A profile file that cannot be read; the message is ``file:line: reason``."""
+
+
+@dataclass(frozen=True, eq=False)
+class ProfileSet:
+    """Profiles read from a file.
+
+    Attributes
+    ----------
+    profiles : ndarray of float64, shape (N, M, 2)
+        [x, z] mm, NaN = invalid.
+    names : tuple of str
+        One id per profile (the CSV's ``profile`` column, the row number, the index).
+    source : str
+        The file read.
+    fmt : str
+        The format it was read as.
+    units : str
+        ``"mm"`` or ``"m"`` (as read; the profiles are always mm).
+    features : ndarray, shape (N, K, 2), optional
+        Ground-truth points when the file carries them (HDF5 datasets).
+    groove_type : str, optional
+        From an HDF5 dataset's attributes.
+    """
+
+    profiles: np.ndarray
+    names: tuple[str, ...]
+    source: str
+    fmt: str
+    units: str = "mm"
+    features: np.ndarray | None = None
+    groove_type: str | None = None
+
+    def __len__(self) -> int:
+        return len(self.profiles)
+
+
+def apply_conventions(
+    profiles: np.ndarray, zero_invalid: bool = False, units: str = "auto"
+) -> tuple[np.ndarray, str]:
+    """Bring raw profiles to the project convention: float64 mm, NaN in both columns = invalid.
+
+    Parameters
+    ----------
+    profiles : ndarray, shape (..., M, 2)
+        Raw [x, z] values.
+    zero_invalid : bool
+        Treat z = 0 as "no reflection".
+    units : {"auto", "mm", "m"}
+        Input units (see the module docstring for ``"auto"``).
+
+    Returns
+    -------
+    profiles : ndarray of float64, same shape
+    units : str
+        The units the input was taken to be in.
+    """
+    if units not in ("auto", "mm", "m"):
+        raise ValueError(f"units must be 'auto', 'mm' or 'm', got {units!r}")
+    p = np.array(profiles, dtype=np.float64)
+    bad = ~np.isfinite(p).all(axis=-1)
+    if zero_invalid:
+        bad |= p[..., 1] == 0
+    p[bad] = np.nan
+    if units == "auto":
+        finite = p[~bad]
+        units = "m" if finite.size and float(np.abs(finite).max()) < _METRE_LIMIT else "mm"
+    if units == "m":
+        p *= 1000.0
+    return p, units
+
+
+def _sniff(path: Path) -> str:
+    suf = path.suffix.lower()
+    if suf == ".npy":
+        return "npy"
+    if suf in (".h5", ".hdf5"):
+        return "h5"
+    if suf in (".csv", ".txt"):
+        with path.open("r", encoding="utf-8", errors="replace", newline="") as fh:
+            first = fh.readline()
+        cells = [c.strip().lower() for c in first.split(",")]
+        return "csv-long" if cells[:1] == ["profile"] else "csv-wide"
+    raise ProfileFileError(
+        f"{path}: cannot tell the format from the suffix {suf or '(none)'!r}; "
+        "use .csv, .npy, .h5 or name the format"
+    )
+
+
+def _float(cell: str, path: Path, line: int, col: str) -> float:
+    c = cell.strip()
+    if c == "" or c.lower() in ("nan", "-nan"):
+        return math.nan
+    try:
+        return float(c)
+    except ValueError:
+        raise ProfileFileError(f"{path}:{line}: {col} value {cell!r} is not a number") from None
+
+
+def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
+    with path.open("r", encoding="utf-8", newline="") as fh:
+        reader = csv.reader(fh)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise ProfileFileError(f"{path}:1: empty file") from None
+        cols = [h.strip().lower() for h in header]
+        for need in ("profile", "x", "z"):
+            if need not in cols:
+                raise ProfileFileError(
+                    f"{path}:1: header {','.join(header)!r} lacks the column {need!r} "
+                    "(CSV long needs profile,x,z[,intensity])"
+                )
+        ip, ix, iz = cols.index("profile"), cols.index("x"), cols.index("z")
+        width = len(cols)
+        order: dict[str, list[tuple[float, float]]] = {}
+        for row in reader:
+            line = reader.line_num
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != width:
+                raise ProfileFileError(f"{path}:{line}: {len(row)} fields, the header has {width}")
+            name = row[ip].strip()
+            if not name:
+                raise ProfileFileError(f"{path}:{line}: empty profile id")
+            x = _float(row[ix], path, line, "x")
+            z = _float(row[iz], path, line, "z")
+            order.setdefault(name, []).append((x, z))
+    if not order:
+        raise ProfileFileError(f"{path}:2: no data rows after the header")
+    m = max(len(v) for v in order.values())
+    out = np.full((len(order), m, 2), np.nan)
+    for i, pts in enumerate(order.values()):
+        out[i, : len(pts)] = pts
+    return out, tuple(order)
+
+
+def _read_wide(path: Path, x_pitch: float | None) -> tuple[np.ndarray, tuple[str, ...]]:
+    if x_pitch is None:
+        raise ProfileFileError(
+            f"{path}: a wide CSV (one profile a row of z values) needs the x pitch (--x-pitch MM)"
+        )
+    if not (math.isfinite(x_pitch) and x_pitch > 0):
+        raise ProfileFileError(f"{path}: x pitch must be a positive number of mm, got {x_pitch}")
+    rows: list[list[float]] = []
+    names: list[str] = []
+    with path.open("r", encoding="utf-8", newline="") as fh:
+        reader = csv.reader(fh)
+        width = None
+        for row in reader:
+            line = reader.line_num
+            if not row or all(not c.strip() for c in row):
+                continue
+            if line == 1:
+                try:
+                    [float(c) for c in row if c.strip() and c.strip().lower() != "nan"]
+                except ValueError:
+                    continue  # a header line
+            if width is None:
+                width = len(row)
+            elif len(row) != width:
+                raise ProfileFileError(
+                    f"{path}:{line}: {len(row)} values, the first profile row has {width}"
+                )
+            rows.append([_float(c, path, line, f"column {j + 1}") for j, c in enumerate(row)])
+            names.append(str(len(names)))
+    if not rows:
+        raise ProfileFileError(f"{path}:1: no profile rows")
+    z = np.array(rows)
+    m = z.shape[1]
+    x = (np.arange(m) - (m - 1) / 2) * x_pitch
+    out = np.stack([np.broadcast_to(x, z.shape), z], axis=-1)
+    return out, tuple(names)
+
+
+def _read_npy(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except ValueError as exc:
+        raise ProfileFileError(f"{path}: not a readable .npy array ({exc})") from None
+    except OSError as exc:
+        raise ProfileFileError(f"{path}: cannot read ({exc})") from None
+    if arr.dtype.kind not in "iuf":
+        raise ProfileFileError(f"{path}: dtype {arr.dtype} is not numeric")
+    if arr.ndim == 2 and arr.shape[1] == 2:
+        arr = arr[None]
+    if arr.ndim != 3 or arr.shape[2] != 2:
+        raise ProfileFileError(f"{path}: shape {arr.shape}, expected (M, 2) or (N, M, 2)")
+    return arr, tuple(str(i) for i in range(len(arr)))
+
+
+def read_profiles(
+    path: str | Path,
+    fmt: str = "auto",
+    x_pitch: float | None = None,
+    zero_invalid: bool = False,
+    units: str = "auto",
+) -> ProfileSet:
+    """Read profiles from a CSV (long or wide), NPY or HDF5 dataset file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    fmt : {"auto", "csv-long", "csv-wide", "npy", "h5"}
+        ``"auto"``: by suffix; a CSV whose header starts with ``profile`` is long, else wide.
+    x_pitch : float, optional
+        Column pitch of a wide CSV, mm (required for it).
+    zero_invalid : bool
+        z = 0 marks an invalid point (scanCONTROL SDK convention).
+    units : {"auto", "mm", "m"}
+        Units of the file's coordinates; HDF5 datasets are always mm.
+
+    Returns
+    -------
+    ProfileSet
+
+    Raises
+    ------
+    ProfileFileError
+        Missing, unreadable or malformed file, with ``file:line: reason``.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "p.csv").write_text("profile,x,z\\na,0,250\\na,1,inf\\nb,0,0.25\\nb,1,0.26\\n")
+    >>> ps = read_profiles(d / "p.csv", units="mm")
+    >>> ps.names, ps.profiles.shape, bool(np.isnan(ps.profiles[0, 1]).all())
+    (('a', 'b'), (2, 2, 2), True)
+    """
+    path = Path(path)
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    if not path.exists():
+        raise ProfileFileError(f"{path}: no such file")
+    if path.is_dir():
+        raise ProfileFileError(f"{path}: is a directory, not a profile file")
+    if fmt == "auto":
+        fmt = _sniff(path)
+    features = None
+    groove_type = None
+    try:
+        if fmt == "csv-long":
+            raw, names = _read_long(path)
+        elif fmt == "csv-wide":
+            raw, names = _read_wide(path, x_pitch)
+        elif fmt == "npy":
+            raw, names = _read_npy(path)
+        else:
+            from .dataset import DatasetError, load_dataset
+
+            try:
+                ds = load_dataset(path)
+            except DatasetError as exc:
+                raise ProfileFileError(str(exc).splitlines()[0]) from None
+            raw = np.asarray(ds.profiles, dtype=np.float64)
+            names = tuple(str(i) for i in range(len(raw)))
+            features = np.asarray(ds.features, dtype=np.float64)
+            groove_type = ds.groove_type
+            units = "mm"
+    except UnicodeDecodeError as exc:
+        raise ProfileFileError(f"{path}: not a text file ({exc.reason})") from None
+    except csv.Error as exc:
+        raise ProfileFileError(f"{path}: malformed CSV ({exc})") from None
+    profiles, units = apply_conventions(raw, zero_invalid=zero_invalid, units=units)
+    return ProfileSet(
+        profiles=profiles,
+        names=names,
+        source=str(path),
+        fmt=fmt,
+        units=units,
+        features=features,
+        groove_type=groove_type,
+    )
+
+
+def feature_columns(num_points: int = 5) -> list[str]:
+    """Columns of a feature file: ``profile, status, p1_x, p1_z, …, rms_mm, n_noise, message``."""
+    cols = ["profile", "status"]
+    for k in range(1, num_points + 1):
+        cols += [f"p{k}_x", f"p{k}_z"]
+    return [*cols, "rms_mm", "n_noise", "message"]
+
+
+def _json_value(v: object) -> object:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def write_features(
+    path: str | Path,
+    results: Sequence[GrooveFeatures],
+    names: Iterable[str] | None = None,
+    fmt: str = "auto",
+) -> Path:
+    """Write feature results as CSV or JSON lines (DESIGN.md columns, plus ``message``).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; written to a temporary name and renamed when complete.
+    results : sequence of GrooveFeatures
+        One per profile.
+    names : iterable of str, optional
+        Profile ids (default 0, 1, …).
+    fmt : {"auto", "csv", "jsonl"}
+        ``"auto"``: ``.jsonl``/``.json`` suffix → JSON lines, otherwise CSV. NaN is an empty
+        CSV cell and ``null`` in JSON.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    path = Path(path)
+    if fmt == "auto":
+        fmt = "jsonl" if path.suffix.lower() in (".jsonl", ".json", ".ndjson") else "csv"
+    if fmt not in ("csv", "jsonl"):
+        raise ValueError(f"feature format must be 'csv' or 'jsonl', got {fmt!r}")
+    results = list(results)
+    names = [str(i) for i in range(len(results))] if names is None else [str(n) for n in names]
+    if len(names) != len(results):
+        raise ValueError(f"{len(names)} names for {len(results)} results")
+    k = len(results[0].points) if results else 5
+    cols = feature_columns(k)
+    tmp = path.with_name(path.name + ".part")
+    with tmp.open("w", encoding="utf-8", newline="") as fh:
+        if fmt == "csv":
+            w = csv.writer(fh)
+            w.writerow(cols)
+            for name, r in zip(names, results, strict=True):
+                row = {"profile": name, **r.as_row(), "message": r.message}
+                w.writerow(
+                    ""
+                    if isinstance(row[c], float) and not math.isfinite(row[c])  # type: ignore[arg-type]
+                    else (f"{row[c]:.4f}" if isinstance(row[c], float) else row[c])
+                    for c in cols
+                )
+        else:
+            for name, r in zip(names, results, strict=True):
+                row = {"profile": name, **r.as_row(), "message": r.message}
+                fh.write(json.dumps({c: _json_value(row[c]) for c in cols}) + "\n")
+    tmp.replace(path)
+    return path
