@@ -142,12 +142,21 @@ def apply_affine(
     profiles, labels : ndarray
         Transformed copies, same shapes and dtypes.
     """
-    c = labels.mean(axis=1, keepdims=True)  # (N, 1, 2)
-    a = matrices.astype(profiles.dtype)
-    t = offsets[:, None, :]
-    new_p = c + np.einsum("nij,nmj->nmi", a, profiles - c) + t
-    new_l = c + np.einsum("nij,nkj->nki", a, labels - c) + t
-    return new_p.astype(profiles.dtype), new_l.astype(labels.dtype)
+    dtype = profiles.dtype
+    c = labels.mean(axis=1, keepdims=True).astype(dtype)  # (N, 1, 2)
+    a = matrices.astype(dtype)
+    shift = (c + offsets[:, None, :]).astype(dtype)
+
+    def move(pts: np.ndarray) -> np.ndarray:
+        # Written out rather than einsum: two multiply-adds per coordinate are several times faster.
+        dx = pts[..., 0] - c[..., 0]
+        dz = pts[..., 1] - c[..., 1]
+        out = np.empty(pts.shape, dtype=pts.dtype)
+        out[..., 0] = a[:, 0, 0, None] * dx + a[:, 0, 1, None] * dz + shift[..., 0]
+        out[..., 1] = a[:, 1, 0, None] * dx + a[:, 1, 1, None] * dz + shift[..., 1]
+        return out
+
+    return move(profiles), move(labels)
 
 
 def _segments(
@@ -222,13 +231,14 @@ def augment(
     z = p[..., 1]  # a view: the noise transforms below edit z in place
     if cfg.p_jitter > 0:
         on = rng.random(n) < cfg.p_jitter
-        sigma = rng.uniform(*cfg.jitter_mm, n) * on
-        z += (rng.standard_normal((n, m)) * sigma[:, None]).astype(p.dtype)
+        sigma = (rng.uniform(*cfg.jitter_mm, n) * on).astype(p.dtype)
+        z += rng.standard_normal((n, m), dtype=np.float32).astype(p.dtype) * sigma[:, None]
 
     if cfg.p_noise > 0:
         mask = _segments(n, m, cfg.noise_segments, cfg.noise_length, cfg.p_noise, rng)
         sigma = rng.uniform(*cfg.noise_mm, n)
-        z += (rng.standard_normal((n, m)) * sigma[:, None] * mask).astype(p.dtype)
+        rows, cols_ = np.nonzero(mask)
+        z[rows, cols_] += (rng.standard_normal(len(rows)) * sigma[rows]).astype(p.dtype)
 
     if cfg.p_ghosts > 0:
         # A ghost copies the segment's own points, shifted along z (mostly away from the sensor:
@@ -240,8 +250,9 @@ def augment(
             slope = rng.uniform(-cfg.ghost_slope, cfg.ghost_slope, n)
             first = np.argmax(mask, axis=1)
             x0 = p[np.arange(n), first, 0]
-            dz = off[:, None] + slope[:, None] * (p[..., 0] - x0[:, None])
-            z += np.where(mask, dz, 0.0).astype(p.dtype)
+            rows, cols_ = np.nonzero(mask)
+            dz = off[rows] + slope[rows] * (p[rows, cols_, 0] - x0[rows])
+            z[rows, cols_] += dz.astype(p.dtype)
 
     if cfg.p_spikes > 0:
         on = rng.random(n) < cfg.p_spikes
@@ -259,7 +270,7 @@ def augment(
     if cfg.p_dropout > 0:
         on = rng.random(n) < cfg.p_dropout
         rate = rng.uniform(*cfg.dropout_rate, n) * on
-        invalid |= rng.random((n, m)) < rate[:, None]
+        invalid |= rng.random((n, m), dtype=np.float32) < rate[:, None]
     if cfg.p_cut > 0:
         # Cut one side of the field up to a column whose x stays cut_margin_mm short of the
         # outermost label on that side, so every feature point keeps its neighbourhood.
