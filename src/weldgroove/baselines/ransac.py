@@ -171,7 +171,7 @@ class RansacParams:
     eps_ee: float = 0.001
     tau_ghost: float = 0.5
     ghost_fraction: float = 0.5
-    w_join: float = 10.0
+    w_join: float = 15.0
     curve_rms: float = 0.03
     curve_gain: float = 0.7
     n_profile_min: int = 30
@@ -434,19 +434,32 @@ def chain_segments(
     segments: list[Segment], points: np.ndarray, params: RansacParams
 ) -> list[list[int]]:
     """Group x-ordered segments into chains: consecutive pieces less than ``g_gap`` apart whose
-    directions differ by less than ``theta_curve`` (a curved side split into lines, §3.5)."""
+    directions differ by less than ``theta_curve`` (a curved side split into lines, §3.5), and that
+    continue each other (:func:`_continues`)."""
     if not segments:
         return []
     chains = [[0]]
-    cos_c = np.cos(np.radians(params.theta_curve))
     for k in range(1, len(segments)):
         prev, cur = segments[chains[-1][-1]], segments[k]
         gap = float(np.linalg.norm(points[cur.members[0]] - points[prev.members[-1]]))
-        if gap <= params.g_gap and abs(float(prev.line.u @ cur.line.u)) > cos_c:
+        if gap <= params.g_gap and _continues(prev, cur, points, params):
             chains[-1].append(k)
         else:
             chains.append([k])
     return chains
+
+
+def _continues(s0: Segment, s1: Segment, points: np.ndarray, params: RansacParams) -> bool:
+    """Whether ``s1`` continues ``s0`` (the next piece in profile order) as a smooth curve does:
+    directions within ``theta_curve``, and the facing ends off each other's line by at most
+    ``tau_merge`` plus what the bend over the gap explains (an offset ghost run fails this)."""
+    cos_t = abs(float(s0.line.u @ s1.line.u))
+    if cos_t <= np.cos(np.radians(params.theta_curve)):
+        return False
+    e0, e1 = points[s0.members[-1]], points[s1.members[0]]
+    gap = float(np.linalg.norm(e1 - e0))
+    tol = params.tau_merge + gap * np.sqrt(max(0.0, 1.0 - cos_t * cos_t))
+    return float(s0.line.distance(e1)) <= tol and float(s1.line.distance(e0)) <= tol
 
 
 def match_template(
@@ -459,8 +472,9 @@ def match_template(
     the nearest such elements. Without a root element the sides are the gated pair with the deepest
     intersection (root absent, §3.6 cases A/B). The outer slots (tjoint brace wall; V-groove plate
     surfaces, within the surface gate) are the nearest large elements beyond each side that turn by
-    at least ``theta_min`` (a convex corner). Outer slots and the leg absorb further elements in
-    the same direction (within ``theta_curve``), so a curved or interrupted side stays one slot.
+    at least ``theta_min`` (a convex corner). Outer slots and the leg absorb further elements that
+    continue them (direction within ``theta_curve``, facing end within ``tau_merge`` of the line),
+    so a curved side interrupted by a gap stays one slot while an offset ghost run does not join.
 
     Returns
     -------
@@ -532,7 +546,11 @@ def match_template(
         while 0 <= k < q:
             end = segments[out[0] if step < 0 else out[-1]]
             nxt = segments[chains[k][-1] if step < 0 else chains[k][0]]
-            if abs(float(end.line.u @ nxt.line.u)) <= cos_c:
+            if step < 0:
+                cont = _continues(nxt, end, points, params)
+            else:
+                cont = _continues(end, nxt, points, params)
+            if not cont:
                 break
             out = chains[k] + out if step < 0 else out + chains[k]
             k += step
@@ -581,6 +599,7 @@ def correct_corner(
     window_a: float,
     window_b: float,
     params: RansacParams,
+    max_offset: float | None = None,
 ) -> tuple[np.ndarray, Line, Line, int, bool]:
     """Iterative least-squares refinement of one corner between sides A and B (reference §3.6).
 
@@ -602,6 +621,9 @@ def correct_corner(
     window_a, window_b : float
         Fit windows W_c of the two sides, mm.
     params : RansacParams
+    max_offset : float, optional
+        Also ignore window points farther than this from the current side line (mm), so that a
+        ghost run inside the window cannot capture the fit. None: no such gate (the reference).
 
     Returns
     -------
@@ -620,8 +642,12 @@ def correct_corner(
         in_a = line_a.distance(points[k]) <= line_b.distance(points[k])
         split = k + 1 if in_a else k
         da, db = dist[:split], dist[split:]
-        pa = points[:split][(da >= params.g_c) & (da <= window_a)]
-        pb = points[split:][(db >= params.g_c) & (db <= window_b)]
+        sel_a = (da >= params.g_c) & (da <= window_a)
+        sel_b = (db >= params.g_c) & (db <= window_b)
+        if max_offset is not None:
+            sel_a &= line_a.distance(points[:split]) <= max_offset
+            sel_b &= line_b.distance(points[split:]) <= max_offset
+        pa, pb = points[:split][sel_a], points[split:][sel_b]
         la, lb = _robust_line(pa, params), _robust_line(pb, params)
         if la is None or lb is None:
             return np.asarray(c0, float), line_a, line_b, it, False
@@ -1020,7 +1046,9 @@ class _Refiner:
             return c0, False
         la = a if isinstance(a, Line) else _tangent(a, c0)
         lb = b if isinstance(b, Line) else _tangent(b, c0)
-        c, _, _, _, ok = correct_corner(self.pts[self.usable_now], c0, la, lb, wa, wb, self.p)
+        c, _, _, _, ok = correct_corner(
+            self.pts[self.usable_now], c0, la, lb, wa, wb, self.p, max_offset=self.p.tau_out
+        )
         return c, ok
 
     def _window(self, c_other: np.ndarray, c: np.ndarray) -> float:
