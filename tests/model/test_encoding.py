@@ -106,3 +106,15 @@ def test_config_round_trips_through_a_dict():
     assert EncodingConfig.from_dict(cfg.to_dict()) == cfg
     with pytest.raises(ValueError, match="scale_mm"):
         EncodingConfig(scale_mm=0)
+
+
+def test_gap_filling_is_the_same_for_one_profile_and_for_a_batch(grooves):
+    rng = np.random.default_rng(11)
+    p = grooves[0][:12].astype(np.float64)
+    for i in range(12):
+        a, b = sorted(rng.integers(0, 640, 2))
+        p[i, a:b] = np.nan
+    p[3, :200] = np.nan  # an empty start, nearest value held
+    batch, _ = encode(p)
+    single = np.concatenate([encode(q)[0] for q in p])
+    np.testing.assert_allclose(single, batch, atol=1e-6, rtol=0)

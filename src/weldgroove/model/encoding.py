@@ -160,32 +160,36 @@ def encode(
     length = config.length
     if m < length:
         raise ValueError(f"profiles need at least {length} points (columns), got {m}")
-    valid = ~(np.isnan(p[..., 0]) | np.isnan(p[..., 1]))  # (N, M)
+    # Work on coordinates as rows, (N, 2, M): sorting and bin sums then run along contiguous memory
+    # and the result already has the network's channel layout.
+    pt = p.transpose(0, 2, 1)
+    valid = ~np.isnan(pt).any(axis=1)  # (N, M)
     n_valid = valid.sum(axis=1)
 
     # Robust centre: the median of the valid x and of the valid z. Sorting with invalid points
     # set to +inf puts the valid ones first, so the median sits at (n_valid - 1) // 2, n_valid // 2.
-    srt = np.sort(np.where(valid[..., None], p, np.inf), axis=1)
-    rows = np.arange(n)
-    lo = srt[rows, np.maximum(n_valid - 1, 0) // 2]
-    hi = srt[rows, np.minimum(n_valid // 2, m - 1)]
-    centre = 0.5 * (lo + hi)  # (N, 2)
+    srt = np.sort(np.where(valid[:, None, :], pt, np.inf), axis=2)
+    lo = np.take_along_axis(srt, (np.maximum(n_valid - 1, 0) // 2)[:, None, None], axis=2)
+    hi = np.take_along_axis(srt, np.minimum(n_valid // 2, m - 1)[:, None, None], axis=2)
+    centre = 0.5 * (lo[..., 0] + hi[..., 0])  # (N, 2)
     centre[n_valid == 0] = np.nan
 
-    # Sums over each bin's columns; rel is 0 at invalid points so they add nothing.
+    # Sums over each bin's columns. Invalid points contribute 0; a row without valid points has a
+    # NaN centre only where it is replaced by 0 anyway.
     starts, cols_per_bin = _bin_layout(m, length)
-    rel = np.where(valid[..., None], p - np.nan_to_num(centre)[:, None, :], 0.0)
-    sums = np.add.reduceat(rel, starts, axis=1)  # (N, L, 2)
-    count = np.add.reduceat(valid.astype(np.float64), starts, axis=1)  # (N, L)
+    rel = np.where(valid[:, None, :], pt - centre[:, :, None], 0.0)
+    sums = np.add.reduceat(rel, starts, axis=2)  # (N, 2, L)
+    count = np.add.reduceat(valid, starts, axis=1, dtype=np.float64)  # (N, L)
     has = count > 0
-    means = _fill_gaps(sums / np.maximum(count, 1.0)[..., None], has)  # (N, L, 2)
+    means = _fill_gaps(sums / np.maximum(count, 1.0)[:, None, :], has)  # (N, 2, L)
 
     ok = has.sum(axis=1) >= config.min_valid_bins
     x = np.empty((n, 3, length), dtype=np.float32)
-    x[:, :2] = means.transpose(0, 2, 1) * (1.0 / config.scale_mm)
-    x[:, 2] = count / cols_per_bin
-    x[~ok] = 0.0
-    centre[~ok] = np.nan
+    np.multiply(means, 1.0 / config.scale_mm, out=x[:, :2], casting="same_kind")
+    np.divide(count, cols_per_bin, out=x[:, 2], casting="same_kind")
+    if not ok.all():
+        x[~ok] = 0.0
+        centre[~ok] = np.nan
     return x, Frames(centre=centre, scale=float(config.scale_mm), ok=ok)
 
 
@@ -201,7 +205,7 @@ def _bin_layout(m: int, length: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _fill_gaps(values: np.ndarray, has: np.ndarray) -> np.ndarray:
-    """Fill empty bins of ``values`` (N, L, C) where ``has`` (N, L) is False: linear interpolation
+    """Fill empty bins of ``values`` (N, C, L) where ``has`` (N, L) is False: linear interpolation
     between the nearest filled bins, the nearest filled value at the ends. Vectorised over rows:
     each bin's previous and next filled bin come from running maxima / minima of their indices.
     Rows without any filled bin are left as they are (the caller zeroes them)."""
@@ -209,18 +213,25 @@ def _fill_gaps(values: np.ndarray, has: np.ndarray) -> np.ndarray:
         return values
     n, length = has.shape
     idx = np.arange(length)
+    if n <= 4:
+        # Few rows (the real-time path): np.interp per row is cheaper than the vectorised form.
+        out = values.copy()
+        for i in np.flatnonzero(~has.all(axis=1) & has.any(axis=1)):
+            known = idx[has[i]]
+            for c in range(values.shape[1]):
+                out[i, c] = np.interp(idx, known, values[i, c, has[i]])
+        return out
     prev = np.maximum.accumulate(np.where(has, idx, -1), axis=1)
     nxt = np.minimum.accumulate(np.where(has, idx, length)[:, ::-1], axis=1)[:, ::-1]
     prev = np.where(prev < 0, nxt, prev)
     nxt = np.where(nxt >= length, prev, nxt)
-    prev = np.minimum(prev, length - 1)
-    nxt = np.minimum(nxt, length - 1)
+    prev = np.minimum(prev, length - 1)[:, None, :]
+    nxt = np.minimum(nxt, length - 1)[:, None, :]
     span = nxt - prev
-    t = np.where(span > 0, (idx - prev) / np.maximum(span, 1), 0.0)[..., None]
-    rows = np.arange(n)[:, None]
-    v0 = values[rows, prev]
-    v1 = values[rows, nxt]
-    return np.where(has[..., None], values, v0 + t * (v1 - v0))
+    t = np.where(span > 0, (idx - prev) / np.maximum(span, 1), 0.0)
+    v0 = np.take_along_axis(values, np.broadcast_to(prev, values.shape), axis=2)
+    v1 = np.take_along_axis(values, np.broadcast_to(nxt, values.shape), axis=2)
+    return np.where(has[:, None, :], values, v0 + t * (v1 - v0))
 
 
 def encode_points(points: np.ndarray, frames: Frames) -> np.ndarray:
