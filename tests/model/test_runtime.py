@@ -122,3 +122,19 @@ def test_bad_or_missing_cards_are_refused(exported, tmp_path):
         OnnxGrooveModel.load(path)
     with pytest.raises(ModelError, match=r"no model file .*shipped models"):
         OnnxGrooveModel.load("no-such-model-v9")
+
+
+def test_model_info_cli_verifies_and_reports(exported, tmp_path):
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+
+    path = exported[0] / "models" / "tiny-v0.onnx"
+    res = CliRunner().invoke(app, ["model-info", str(path)])
+    assert res.exit_code == 0, res.output
+    assert "tiny-v0" in res.output and "vgroove" in res.output
+    bad = _copy(exported, tmp_path)
+    bad.write_bytes(bad.read_bytes()[:-10])
+    res = CliRunner().invoke(app, ["model-info", str(bad)])
+    assert res.exit_code == 2
+    assert "sha256" in res.output
