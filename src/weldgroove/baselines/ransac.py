@@ -537,8 +537,6 @@ def match_template(
             k += step
         return None
 
-    cos_c = np.cos(np.radians(params.theta_curve))
-
     def extend(c: int, step: int) -> list[int]:
         """Chain ``c`` plus further elements outward in about the same direction."""
         out = list(chains[c])
