@@ -370,7 +370,11 @@ def train(
         )
     else:
         initial_val = evaluate(model, val_x, val_y, enc.scale_mm, inner)["mean_mm"]
-        console.print(f"validation error before training: {initial_val:.3f} mm")
+        console.print(
+            f"{len(train_idx)} training, {len(val_idx)} validation profiles; validation error "
+            f"before training: {initial_val:.3f} mm",
+            soft_wrap=True,
+        )
         (out / "args.json").write_text(json.dumps(asdict(args), indent=2) + "\n")
         with open(out / LOG, "w", newline="") as f:
             csv.writer(f).writerow(LOG_FIELDS)
@@ -394,7 +398,8 @@ def train(
         TimeElapsedColumn(),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, console=console, disable=not progress, transient=False) as bar:
+    show_bar = progress and console.is_terminal
+    with Progress(*columns, console=console, disable=not show_bar, transient=False) as bar:
         t_epochs = bar.add_task("epochs", total=args.epochs, completed=start_epoch, info="")
         t_batches = bar.add_task("batches", total=1, info="")
         for epoch in range(start_epoch, args.epochs):
@@ -448,14 +453,18 @@ def train(
             _save(ckpt, ckpt_path)
             if is_best:
                 _save(ckpt, out / BEST)
-            bar.update(
-                t_epochs,
-                advance=1,
-                info=(
-                    f"train {train_loss:.3f} mm · val {val['mean_mm']:.3f} mm "
-                    f"(inner {val['inner_mm']:.3f}) · best {best_val:.3f} @ {best_epoch}"
-                ),
+            info = (
+                f"train {train_loss:.3f} mm · val {val['mean_mm']:.3f} mm "
+                f"(inner {val['inner_mm']:.3f}) · best {best_val:.3f} @ {best_epoch}"
             )
+            bar.update(t_epochs, advance=1, info=info)
+            if progress and not console.is_terminal:
+                # A log file (nohup) gets one plain line per epoch instead of bar redraws.
+                console.print(
+                    f"epoch {epoch + 1}/{args.epochs} lr {lr:.2e} {info} · {seconds:.1f} s",
+                    highlight=False,
+                    soft_wrap=True,
+                )
     return {
         "epoch": args.epochs - 1,
         "best_epoch": best_epoch,
