@@ -10,6 +10,13 @@ Both return :class:`weldgroove.features.GrooveFeatures` from ``__call__(profile)
 them from ``.batch(profiles)``; neither raises on bad profile data.
 """
 
+from .derivative import DerivativeExtractor, DerivativeParams
 from .ransac import RansacExtractor, RansacParams, RansacResult
 
-__all__ = ["RansacExtractor", "RansacParams", "RansacResult"]
+__all__ = [
+    "DerivativeExtractor",
+    "DerivativeParams",
+    "RansacExtractor",
+    "RansacParams",
+    "RansacResult",
+]
