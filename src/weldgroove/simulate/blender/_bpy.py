@@ -71,7 +71,7 @@ def _mesh(job: SceneJob) -> bpy.types.Object:
     me.polygons.foreach_set("use_smooth", np.ones(len(f), bool))
     # smooth normals on the round bead, sharp corners between the flat faces of plates and walls
     me.set_sharp_from_angle(angle=math.radians(job.render.smooth_angle))
-    lay = me.attributes.new("lay", "FLOAT_VECTOR", "POINT")
+    lay = me.attributes.new("lay", "FLOAT_VECTOR", "FACE")
     lay.data.foreach_set("vector", job.lay.astype(np.float32).ravel())
     me.validate()
     me.update()

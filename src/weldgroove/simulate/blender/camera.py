@@ -46,11 +46,12 @@ def scanner_camera(
     margin : float
         Fraction of the image left free on each side of the projected field.
     z_range : (float, float), optional
-        Distances (mm) the image must cover. Default: ``spec.z_near`` to as far beyond midrange,
-        (190, 310) mm for the 2610-100, its standard range. A pinhole camera cannot map the whole
-        extended trapezoid (125–390 mm) onto 640 columns as the sensor's Scheimpflug optics do;
-        this range keeps the image's lateral pitch (0.18 mm/px at midrange at 640 px) close to
-        the scanner's column spacing (0.16 mm).
+        Distances (mm) the image must cover. Default: 110 mm nearer and 70 mm farther than
+        midrange, clipped to [z_min, z_max] — (140, 320) mm for the 2610-100. A pinhole camera
+        cannot map the whole extended trapezoid (125–390 mm) onto 640 columns as the sensor's
+        Scheimpflug optics do; this range holds 99.5 % of the ray-cast points of the T-joint scan
+        plans (the brace wall rises towards the sensor) and keeps the image's lateral pitch
+        (0.19 mm/px at midrange at 640 px) close to the scanner's column spacing (0.16 mm).
 
     Returns
     -------
@@ -64,7 +65,7 @@ def scanner_camera(
     xc = np.array([1.0, 0.0, 0.0])
     yc = np.cross(zc, xc)
     R = np.stack([xc, yc, zc], axis=1)
-    zr = z_range or (spec.z_near, 2 * spec.z_mid - spec.z_near)
+    zr = z_range or (max(spec.z_min, spec.z_mid - 110.0), min(spec.z_max, spec.z_mid + 70.0))
     corners = _field_corners(spec, zr)
     pc = (corners - c) @ R
     xn, yn = pc[:, 0] / pc[:, 2], pc[:, 1] / pc[:, 2]

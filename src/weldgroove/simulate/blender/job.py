@@ -15,7 +15,7 @@ import numpy as np
 
 from ...sensor import ScannerSpec
 from .camera import BlenderCamera, LaserFan, blender_camera, laser_fan, scanner_camera
-from .looks import NOMINAL_LASER_POWER, SceneLook
+from .looks import SceneLook
 
 __all__ = ["RenderSettings", "SceneJob", "make_job"]
 
@@ -42,7 +42,8 @@ class RenderSettings:
     smooth_angle : float
         Edges sharper than this stay sharp in the shading normals, degrees.
     ideal_power : float
-        Power of the white laser in the ideal render, W.
+        Power of the white laser in the ideal render, W (white albedo 0.8 at midrange: ≈ 65 % of
+        the 16-bit full scale, measured on the prism).
     """
 
     width: int = 640
@@ -53,7 +54,7 @@ class RenderSettings:
     threads: int = 1
     line_px: float = 7.0
     smooth_angle: float = 30.0
-    ideal_power: float = 0.25 * NOMINAL_LASER_POWER
+    ideal_power: float = 2.0e6
 
     def __post_init__(self) -> None:
         if self.width < 16 or self.height < 16:
@@ -76,8 +77,8 @@ class SceneJob:
         Triangles (counter-clockwise seen from outside the metal).
     face_surface : ndarray of int, shape (F,)
         Index into ``look.surfaces`` per face.
-    lay : ndarray, shape (V, 3)
-        Unit direction of the seam / grinding lay at each vertex.
+    lay : ndarray, shape (F, 3)
+        Unit direction of the grinding / rolling lay (the seam direction) of each face.
     look : SceneLook
     camera : BlenderCamera
     laser : LaserFan
@@ -168,9 +169,9 @@ def make_job(
     ly = np.asarray(lay, np.float64)
     if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
         raise ValueError(f"need vertices (V, 3) and faces (F, 3), got {v.shape} and {f.shape}")
-    if fs.shape != (len(f),) or ly.shape != v.shape:
+    if fs.shape != (len(f),) or ly.shape != f.shape:
         raise ValueError(
-            f"face_surface must be ({len(f)},) and lay ({len(v)}, 3), got {fs.shape}, {ly.shape}"
+            f"face_surface must be ({len(f)},) and lay ({len(f)}, 3), got {fs.shape}, {ly.shape}"
         )
     if fs.size and (fs.min() < 0 or fs.max() >= len(look.surfaces)):
         raise ValueError(

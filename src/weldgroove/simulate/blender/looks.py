@@ -22,8 +22,8 @@ brace wall)               0.75–0.95, a noise texture varying roughness (±0.1)
 
 Environment: a uniform grey-white world (colour temperature varied ±10 %) of strength
 0.002–0.03, i.e. a dim workshop seen through the scanner's short exposure. Laser: pure red,
-power 0.6–1.6 × the nominal power (which puts the stripe on a matte leg near 60–80 % of full
-scale), so that bright glints saturate in some scenes and not in others.
+power 0.6–1.6 × ``NOMINAL_LASER_POWER`` (the stripe on the leg near 70 % of full scale at 1×),
+so that bright glints saturate in some scenes and not in others.
 
 The ideal render (``IDEAL``) is fixed: every surface white diffuse (albedo 0.8), no world light,
 direct light only.
@@ -32,20 +32,25 @@ direct light only.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 
 __all__ = [
     "KINDS",
+    "SURFACE_KINDS",
     "EnvironmentLook",
     "LaserLook",
     "SceneLook",
     "SurfaceLook",
     "ground_steel",
+    "look_from_material",
     "mill_scale",
     "rippled_bead",
+    "sample_look_for_materials",
     "sample_scene_look",
+    "surface_kind",
 ]
 
 KINDS = ("ground", "mill_scale", "bead")
@@ -106,7 +111,7 @@ class LaserLook:
     """Laser colour (linear RGB) and the spot light's power, W (scene units are mm)."""
 
     color: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    power: float = 8.0e6
+    power: float = 3.0e6
 
 
 @dataclass(frozen=True)
@@ -136,9 +141,10 @@ class SceneLook:
         )
 
 
-NOMINAL_LASER_POWER = 8.0e6
-"""Spot power, W, that puts the stripe on a matte grey (albedo 0.3) leg at midrange near 70 % of
-full scale in the 8-bit render (the spot scaled into a fan keeps the point-light power convention:
+NOMINAL_LASER_POWER = 3.0e6
+"""Spot power, W, that puts the stripe on the simulator's mill-scale leg (albedo 0.75) at
+midrange near 70 % of full scale in the 8-bit render (measured: 8e6 W saturated 58 % of the stripe
+columns of a T-joint frame). The spot scaled into a fan keeps the point-light convention:
 radiant intensity P / 4π per steradian)."""
 
 
@@ -239,3 +245,97 @@ def sample_scene_look(
     )
     laser = LaserLook(power=float(NOMINAL_LASER_POWER * rng.uniform(0.6, 1.6)))
     return SceneLook(surfaces=tuple(surfaces), environment=env, laser=laser, seed=int(seed))
+
+
+SURFACE_KINDS = {
+    "bevel": "ground",
+    "root_face": "ground",
+    "left_bevel": "ground",
+    "right_bevel": "ground",
+    "bead": "bead",
+    "brace_wall": "mill_scale",
+    "leg": "mill_scale",
+    "left_surface": "mill_scale",
+    "right_surface": "mill_scale",
+    "left_plate": "mill_scale",
+    "right_plate": "mill_scale",
+}
+"""Appearance kind of each surface name used by the simulator's scenes."""
+
+
+def surface_kind(name: str) -> str:
+    """The appearance kind (``KINDS``) of a surface name; unknown names count as mill scale."""
+    return SURFACE_KINDS.get(name, "mill_scale")
+
+
+class MaterialLike(Protocol):
+    """The reflectance parameters of ``weldgroove.simulate.materials.Material``."""
+
+    albedo: float
+    specular: float
+    roughness_across: float
+    roughness_along: float
+    fresnel0: float
+
+
+def look_from_material(name: str, material: MaterialLike, rng: np.random.Generator) -> SurfaceLook:
+    """Map the fast backend's reflectance model onto Principled BSDF, plus per-scene textures.
+
+    The fast backend's BRDF is k_d/π + k_s·GGX(α_along, α_across)·F(F0). Principled with one base
+    colour c and metallic m gives a metal lobe of reflectance ≈ m·c and a diffuse lobe (1 − m)·c
+    (its small dielectric specular is kept at F0 = 0.04). Matching both lobes:
+    c = k_s·F0 + k_d and m = k_s·F0 / c. The GGX α's map exactly (``_anisotropy``), the tangent
+    running across the lay. The surface's kind adds its textures (grinding marks, ripples, noise)
+    drawn from the ranges of the module docstring; they change shading normals only, never
+    positions.
+
+    Parameters
+    ----------
+    name : str
+        Surface name.
+    material : Material
+        ``weldgroove.simulate.materials.Material`` (or anything with its fields).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    SurfaceLook
+    """
+    kind = surface_kind(name)
+    base = _MAKERS[kind](name, rng)
+    metal = material.specular * material.fresnel0
+    c = float(np.clip(metal + material.albedo, 1e-3, 1.0))
+    m = float(np.clip(metal / c, 0.0, 1.0))
+    rough, aniso = _anisotropy(material.roughness_across, material.roughness_along)
+    tint = np.asarray(base.base_color) / max(float(np.mean(base.base_color)), 1e-6)
+    color = tuple(float(v) for v in np.clip(c * tint, 0.0, 1.0))
+    return replace(base, base_color=color, metallic=m, roughness=min(rough, 1.0), anisotropic=aniso)
+
+
+def sample_look_for_materials(
+    surface_names: tuple[str, ...],
+    materials: dict[str, MaterialLike],
+    rng: np.random.Generator,
+    seed: int = 0,
+) -> SceneLook:
+    """One scene's appearance from the simulator's per-surface materials.
+
+    Parameters
+    ----------
+    surface_names : tuple of str
+        The scene's surfaces, in ``face_surface`` order.
+    materials : dict of str to Material
+    rng : numpy.random.Generator
+    seed : int
+
+    Returns
+    -------
+    SceneLook
+        Surfaces from ``look_from_material``; environment and laser power drawn as in
+        ``sample_scene_look``.
+    """
+    surfaces = tuple(look_from_material(n, materials[n], rng) for n in surface_names)
+    base = sample_scene_look({}, rng, seed=seed)
+    return SceneLook(
+        surfaces=surfaces, environment=base.environment, laser=base.laser, seed=int(seed)
+    )

@@ -25,8 +25,8 @@ class Prism:
     faces : ndarray of int, shape (F, 3)
     face_surface : ndarray of int, shape (F,)
         Index into ``surface_names``.
-    lay : ndarray, shape (V, 3)
-        Seam direction at each vertex (world +y).
+    lay : ndarray, shape (F, 3)
+        Lay (seam) direction of each face (world +y).
     surface_names : tuple of str
     surface_kinds : dict of str to str
         Surface name → appearance kind (``looks.KINDS``).
@@ -116,7 +116,7 @@ def vgroove_prism(
         "right_bevel": "ground",
         "right_plate": "mill_scale",
     }
-    lay = np.tile([0.0, 1.0, 0.0], (len(verts), 1))
+    lay = np.tile([0.0, 1.0, 0.0], (len(faces), 1))
     return Prism(verts, faces, face_surface, lay, names, kinds, sec, surf)
 
 

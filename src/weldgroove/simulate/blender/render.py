@@ -1,0 +1,278 @@
+"""Photoreal datasets: sample T-joint scenes and scan poses, render them in Blender, extract profiles.
+
+The scenes are the simulator's (``weldgroove.simulate.scene.build_tjoint_scene``, the same mesh the
+fast backend casts rays on) and so are the poses (``weldgroove.simulate.plan.tjoint_poses``) and
+the ground truth (``ground_truth``). Only the appearance and the image formation differ.
+
+Joint ranges drawn per scene (uniform; mm and degrees):
+
+==================  ===============  ==================  ===============
+leg radius R        300–700          brace/leg ratio β    0.35–0.85
+brace angle θ       50–90            brace wall t_b       10–25 (< r/2)
+root gap            1.5–4            root face            0.5–2
+bead width          3–10             bead convexity       −0.3–1.2
+toe radius          0.3–1.2          bevel waviness       0.1–0.5 (amplitude)
+patch centre φ      0–360
+==================  ===============  ==================  ===============
+
+Each scene is a ±``half_length`` patch of the seam scanned at ``poses_per_scene`` positions spread
+over its middle, with the simulator's default pose jitter.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...sensor import ScannerSpec
+from ...stripe import StripeParams
+from .camera import scanner_camera
+from .frames import FrameProfiles, profiles_from_files
+from .job import RenderSettings, make_job
+from .looks import sample_look_for_materials
+from .pool import Frame, FrameResult, WorkerPool
+
+__all__ = ["RenderedFrame", "ScenePlan", "build_plan_scene", "render_plans", "sample_plans"]
+
+
+@dataclass(frozen=True)
+class ScenePlan:
+    """One scene and the poses to scan it from.
+
+    Attributes
+    ----------
+    index : int
+    joint : TJointSpec
+    prep : GroovePrep
+    phi_center : float
+        Centre of the meshed patch, degrees.
+    poses : ndarray, shape (P, 4, 4)
+        T_world_sensor.
+    meta : dict of str to ndarray (P,)
+        The plan's per-pose metadata (``phi_deg``, ``psi_deg``, ``section``, ``root_width``,
+        ``groove_angle``, jitter values).
+    seed : int
+        Seeds the scene's appearance and the frames' Cycles seeds.
+    half_length : float
+        Half length of the meshed patch along the seam, mm.
+    """
+
+    index: int
+    joint: object
+    prep: object
+    phi_center: float
+    poses: np.ndarray = field(repr=False)
+    meta: dict = field(repr=False)
+    seed: int
+    half_length: float = 40.0
+
+
+def _sample_joint(rng: np.random.Generator):
+    from ...geometry.tjoint import GroovePrep, TJointSpec
+
+    R = rng.uniform(300.0, 700.0)
+    r = R * rng.uniform(0.35, 0.85)
+    joint = TJointSpec(
+        R=R, r=r, theta=rng.uniform(50.0, 90.0), t_b=min(rng.uniform(10.0, 25.0), 0.45 * r)
+    )
+    prep = GroovePrep(
+        root_gap=rng.uniform(1.5, 4.0),
+        root_face=rng.uniform(0.5, 2.0),
+        bead_width=rng.uniform(3.0, 10.0),
+        bead_convexity=rng.uniform(-0.3, 1.2),
+        toe_radius=rng.uniform(0.3, 1.2),
+        waviness_amplitude=rng.uniform(0.1, 0.5),
+        waviness_phase=rng.uniform(0.0, 360.0),
+    )
+    return joint, prep
+
+
+def sample_plans(
+    n_frames: int,
+    rng: np.random.Generator,
+    spec: ScannerSpec,
+    poses_per_scene: int = 6,
+    half_length: float = 40.0,
+    jitter: object | None = None,
+    max_tries: int = 20,
+) -> list[ScenePlan]:
+    """Draw scenes and poses for ``n_frames`` frames.
+
+    Parameters
+    ----------
+    n_frames : int
+        Total number of poses.
+    rng : numpy.random.Generator
+    spec : ScannerSpec
+    poses_per_scene : int
+        Poses per scene (the last scene may have fewer).
+    half_length : float
+        Half length of each meshed patch along the seam, mm; the poses lie within its middle
+        half, so the laser line (≤ 6° of tilt over a 40 mm patch edge) stays on the mesh.
+    jitter : PoseJitter, optional
+        Pose jitter (default the simulator's ``PoseJitter()``).
+    max_tries : int
+        Joints drawn per scene before giving up when the geometry rejects them.
+
+    Returns
+    -------
+    list of ScenePlan
+    """
+    from ...geometry.tjoint import saddle_point
+    from ..plan import PoseJitter, tjoint_poses
+
+    jit = jitter if jitter is not None else PoseJitter()
+    plans: list[ScenePlan] = []
+    left = n_frames
+    while left > 0:
+        p = min(poses_per_scene, left)
+        errors = []
+        for _ in range(max_tries):
+            joint, prep = _sample_joint(rng)
+            phi_c = float(rng.uniform(0.0, 360.0))
+            # spread the poses over the middle half of the patch (in seam arc length)
+            dphi = np.degrees(0.5 * half_length / max(joint.r, 1.0))
+            phi = phi_c + np.linspace(-dphi, dphi, p) if p > 1 else np.array([phi_c])
+            try:
+                T, meta = tjoint_poses(joint, prep, phi, spec, jitter=jit, rng=rng)
+            except ValueError as exc:
+                errors.append(str(exc))
+                continue
+            if not np.all(np.isfinite(T)) or not np.all(np.isfinite(saddle_point(joint, phi))):
+                errors.append("non-finite pose")
+                continue
+            break
+        else:
+            raise RuntimeError(f"no valid joint in {max_tries} draws; last errors: {errors[-3:]}")
+        plans.append(
+            ScenePlan(
+                index=len(plans),
+                joint=joint,
+                prep=prep,
+                phi_center=phi_c,
+                poses=T,
+                meta=meta,
+                seed=int(rng.integers(0, 2**31 - 1)),
+                half_length=half_length,
+            )
+        )
+        left -= p
+    return plans
+
+
+def build_plan_scene(plan: ScenePlan):
+    """The simulator's mesh of a plan's joint patch (``build_tjoint_scene``)."""
+    from ..scene import build_tjoint_scene
+
+    return build_tjoint_scene(plan.joint, plan.prep, plan.phi_center, half_length=plan.half_length)
+
+
+@dataclass(frozen=True)
+class RenderedFrame:
+    """One rendered and extracted pose.
+
+    Attributes
+    ----------
+    plan : ScenePlan
+    pose_index : int
+        Index into ``plan.poses``.
+    profiles : FrameProfiles or None
+        None when the frame failed (see ``error``).
+    ground_truth : ndarray, shape (K, 2)
+        Geometric feature points, sensor frame, mm.
+    timings : dict of str to float
+        Worker timings, s.
+    error : str
+    prefix : str
+        Path prefix of the frame's images (deleted unless kept).
+    """
+
+    plan: ScenePlan
+    pose_index: int
+    profiles: FrameProfiles | None
+    ground_truth: np.ndarray
+    timings: dict[str, float]
+    error: str
+    prefix: str
+
+
+def render_plans(
+    plans: list[ScenePlan],
+    spec: ScannerSpec,
+    settings: RenderSettings,
+    workers: int,
+    workdir: str | Path,
+    keep_images: bool = False,
+    stripe: StripeParams | None = None,
+    nice: int = 0,
+    on_result: Callable[[FrameResult], None] | None = None,
+) -> Iterator[RenderedFrame]:
+    """Render every pose of every plan and extract its profiles, in completion order.
+
+    Parameters
+    ----------
+    plans : list of ScenePlan
+    spec : ScannerSpec
+    settings : RenderSettings
+    workers : int
+        Blender worker processes.
+    workdir : str or Path
+        Scene files and images go here (``scene_<k>.npz``, ``s<k>_p<j>_render.png`` …).
+    keep_images : bool
+        Keep the PNG and EXR files (else each frame's files are deleted once extracted).
+    stripe : StripeParams, optional
+    nice : int
+        Niceness increment of the workers.
+    on_result : callable, optional
+        Called with each worker result (progress reporting).
+
+    Yields
+    ------
+    RenderedFrame
+    """
+    from ..scene import ground_truth
+
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    cam = scanner_camera(spec, settings.width, settings.height)
+    frames: list[Frame] = []
+    by_index: dict[int, tuple[ScenePlan, int, np.ndarray]] = {}
+    for plan in plans:
+        scene = build_plan_scene(plan)
+        look = sample_look_for_materials(
+            scene.surface_names, scene.materials, np.random.default_rng(plan.seed), seed=plan.seed
+        )
+        job = make_job(
+            scene.vertices, scene.faces, scene.face_surface, scene.face_lay, look, spec, settings
+        )
+        path = str(job.save(workdir / f"scene_{plan.index:05d}.npz"))
+        gts = ground_truth(scene, plan.poses)
+        for j, T in enumerate(plan.poses):
+            k = len(frames)
+            frames.append(
+                Frame(
+                    k, path, T, str(workdir / f"s{plan.index:05d}_p{j:02d}"), plan.seed + 7919 * j
+                )
+            )
+            by_index[k] = (plan, j, gts[j])
+    with WorkerPool(workers, workdir / "logs", nice=nice) as pool:
+        for res in pool.render(frames, on_result):
+            plan, j, gt = by_index[res.frame.index]
+            prof, err = None, res.error
+            if res.ok:
+                try:
+                    prof = profiles_from_files(res.frame.prefix, res.frame.pose, spec, cam, stripe)
+                except (OSError, ValueError) as exc:
+                    err = f"extraction failed: {exc}"
+            if not keep_images:
+                for suffix in ("_render.png", "_ideal.png", ".exr"):
+                    Path(res.frame.prefix + suffix).unlink(missing_ok=True)
+            yield RenderedFrame(plan, j, prof, gt, res.timings, err, res.frame.prefix)
+    if not keep_images:
+        for plan in plans:
+            (workdir / f"scene_{plan.index:05d}.npz").unlink(missing_ok=True)
+        shutil.rmtree(workdir / "logs", ignore_errors=True)
