@@ -481,38 +481,50 @@ def _circle(x, z, keep, n):
 
 
 @njit(cache=True)
-def _median_kept(r, keep, n):
-    buf = np.empty(n)
-    c = 0
+def _trim_keep(r, keep, n, frac):
+    """Keep the ``frac`` share of points with the smallest residuals (a least-trimmed C-step)."""
+    h = max(int(frac * n), 2)
+    if h >= n:
+        for i in range(n):
+            keep[i] = True
+        return
+    cut = np.partition(r[:n].copy(), h - 1)[h - 1]
     for i in range(n):
-        if keep[i]:
-            buf[c] = r[i]
-            c += 1
-    if c == 0:
-        return np.nan
-    return np.median(buf[:c])
+        keep[i] = r[i] <= cut
+
+
+@njit(cache=True)
+def _threshold_keep(r, keep, n, trim_k, floor):
+    """Keep residuals within max(floor, trim_k · robust sigma); True when the set changed."""
+    thr = max(floor, trim_k * 1.4826 * np.median(r[:n]))
+    changed = False
+    for i in range(n):
+        k = r[i] <= thr
+        if k != keep[i]:
+            changed = True
+            keep[i] = k
+    return changed
 
 
 @njit(cache=True)
 def _robust_line(x, z, n, keep, trim_k, floor):
-    """Trimmed TLS line over x[:n], z[:n]; ``keep`` returns the inliers."""
+    """Robust TLS line over x[:n], z[:n]; ``keep`` returns the inliers.
+
+    Two least-trimmed C-steps on the best 60 % of the points (so that a ghost run of up to ~40 %
+    cannot hold the fit), then rejection beyond ``trim_k`` robust sigmas (MAD of all residuals).
+    """
     for i in range(n):
         keep[i] = True
     r = np.empty(n)
     ok, mx, mz, ux, uz, rms, cnt = _tls(x, z, keep, n)
-    for _ in range(3):
+    for rnd in range(5):
         if not ok:
             break
         for i in range(n):
             r[i] = abs(-(x[i] - mx) * uz + (z[i] - mz) * ux)
-        thr = max(floor, trim_k * 1.4826 * _median_kept(r, keep, n))
-        changed = False
-        for i in range(n):
-            k = r[i] <= thr
-            if k != keep[i]:
-                changed = True
-                keep[i] = k
-        if not changed:
+        if rnd < 2:
+            _trim_keep(r, keep, n, 0.6)
+        elif not _threshold_keep(r, keep, n, trim_k, floor):
             break
         ok, mx, mz, ux, uz, rms, cnt = _tls(x, z, keep, n)
     return ok, mx, mz, ux, uz, rms, cnt
@@ -520,24 +532,17 @@ def _robust_line(x, z, n, keep, trim_k, floor):
 
 @njit(cache=True)
 def _robust_circle(x, z, n, keep, trim_k, floor):
-    """Trimmed circle over x[:n], z[:n]; ``keep`` returns the inliers."""
-    for i in range(n):
-        keep[i] = True
+    """Robust circle over x[:n], z[:n], started from the inliers marked in ``keep`` (those of the
+    robust line, which has already shed ghost runs); then rejection beyond ``trim_k`` robust sigmas
+    over all points. ``keep`` returns the inliers."""
     r = np.empty(n)
     ok, cx, cz, rad, rms, cnt = _circle(x, z, keep, n)
-    for _ in range(3):
+    for _ in range(4):
         if not ok:
             break
         for i in range(n):
             r[i] = abs(math.hypot(x[i] - cx, z[i] - cz) - rad)
-        thr = max(floor, trim_k * 1.4826 * _median_kept(r, keep, n))
-        changed = False
-        for i in range(n):
-            k = r[i] <= thr
-            if k != keep[i]:
-                changed = True
-                keep[i] = k
-        if not changed:
+        if not _threshold_keep(r, keep, n, trim_k, floor):
             break
         ok, cx, cz, rad, rms, cnt = _gauss_newton(x, z, keep, n, cx, cz, rad)
     return ok, cx, cz, rad, rms, cnt
@@ -731,6 +736,7 @@ def _fit_segments(
         cnts[s] = lcnt
         chosen_circle = False
         if auto_curve and seg_curve[s] == 1 and c >= max(min_pts, 6) and lrms > min_curve_rms:
+            keep2[:c] = keep[:c]
             okc, cx, cz, rad, crms, ccnt = _robust_circle(bx, bz, c, keep2, trim_k, floor)
             if okc and ccnt >= min_pts and rmin <= rad <= rmax and crms < gain * lrms:
                 models[s, 0] = 1.0

@@ -221,13 +221,13 @@ def decide_status(
         The first reason for a non-``ok`` status, naming the value and its threshold.
     """
     sides = _inner_segments(groove)
-    if all(corr.coverage[s] < params.min_side_coverage for s in sides):
-        names = " and ".join(sides)
-        return Status.NO_GROOVE, f"no points on the groove's {names}: the profile misses the groove"
     if corr.rejected:
         if method == "cnn-only":
             return Status.LOW_CONFIDENCE, f"corner fits do not confirm the CNN ({corr.reason})"
         return Status.CORRECTION_REJECTED, corr.reason
+    if all(corr.coverage[s] < params.min_side_coverage for s in sides):
+        names = " and ".join(sides)
+        return Status.NO_GROOVE, f"no points on the groove's {names}: the profile misses the groove"
     pts = corr.points
     a, b, c = pts[0], pts[-1], pts[2]
     ab = b - a

@@ -178,11 +178,68 @@ def vgroove_groove(
     )
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def make_tjoint():
     return tjoint_groove
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def make_vgroove():
     return vgroove_groove
+
+
+class PerturbedTruth:
+    """An initial estimator for tests: the true points of known profiles plus a seeded offset.
+
+    ``predict`` matches each incoming profile (after the extractor's preprocessing, so mirrored
+    ones too) against the registered profiles; an unknown profile gets ``default``.
+    """
+
+    groove_type = "tjoint"
+    point_names = ("P1", "P2", "P3", "P4", "P5")
+
+    def __init__(self, amp_mm=1.0, seed=0, default=None, groove_type="tjoint"):
+        self.amp = amp_mm
+        self.seed = seed
+        self.groove_type = groove_type
+        self.default = default
+        self._known = []
+
+    def add(self, profile, truth, mirror=False):
+        p = np.array(profile, dtype=float)
+        p[~np.isfinite(p).all(axis=1)] = np.nan
+        t = np.array(truth, dtype=float)
+        if mirror:
+            p = p[::-1].copy()
+            p[:, 0] = -p[:, 0]
+            t = t.copy()
+            t[:, 0] = -t[:, 0]
+        self._known.append((np.nan_to_num(p, nan=-1e9), t))
+        return self
+
+    def predict(self, profiles):
+        profiles = np.asarray(profiles, dtype=float)
+        out = np.empty((len(profiles), 5, 2))
+        for i, p in enumerate(profiles):
+            key = np.nan_to_num(p, nan=-1e9)
+            for j, (q, t) in enumerate(self._known):
+                if q.shape == key.shape and np.array_equal(q, key):
+                    rng = np.random.default_rng([self.seed, j])
+                    out[i] = t + rng.uniform(-self.amp, self.amp, t.shape)
+                    break
+            else:
+                if self.default is None:
+                    # Something plausible: five valid points spread along the profile.
+                    v = p[np.isfinite(p).all(axis=1)]
+                    if len(v) < 5:
+                        out[i] = np.nan
+                    else:
+                        out[i] = v[np.linspace(0, len(v) - 1, 5).astype(int)]
+                else:
+                    out[i] = self.default
+        return out
+
+
+@pytest.fixture(scope="session")
+def oracle():
+    return PerturbedTruth

@@ -1,0 +1,194 @@
+"""Corner correction on constructed grooves: known geometry in, known corners out."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from weldgroove import fit
+from weldgroove.correct import (
+    CorrectionParams,
+    _circle,
+    _intersect,
+    _tls,
+    correct_corners,
+    smooth_share,
+)
+
+
+def _noisy(profile, rng, sigma=0.02):
+    p = profile.copy()
+    p[:, 1] += rng.normal(0.0, sigma, len(p))
+    return p
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(c=0.0),  # straight leg (crown: the leg looks flat)
+        dict(R=600.0, c=1.0),  # gently curved leg (saddle of a large chord)
+        dict(R=150.0, c=1.0),  # strongly curved leg
+        dict(psi=125.0, phi_g=55.0, w_r=3.5, e_r=1.2, tilt=8.0),
+        dict(psi=92.0, phi_g=38.0, w_r=9.0, e_r=0.0, tilt=-6.0),  # flat (ground) bead
+        dict(rho_edge=1.0),  # rounded brace edge: the guard band keeps the fits off it
+    ],
+)
+def test_tjoint_corners_exact_on_clean_grooves(make_tjoint, kw):
+    g = make_tjoint(**kw)
+    res = correct_corners(g.profile, g.truth + 0.6, "tjoint")
+    assert not res.rejected, res.reason
+    assert res.converged
+    # Exact up to the polyline discretisation of the bead arc (80 chords) and leg (400 chords).
+    np.testing.assert_allclose(res.points, g.truth, atol=2e-3)
+    assert res.noise_mask.sum() == 0
+    assert all(v > 0.9 for v in res.coverage.values()), res.coverage
+
+
+def test_curved_leg_is_fitted_with_a_circle(make_tjoint):
+    g = make_tjoint(R=150.0, c=1.0)
+    res = correct_corners(g.profile, g.truth, "tjoint")
+    assert res.segment_kind["leg"] == "circle"
+    circ = res.models[3]
+    assert circ[3] == pytest.approx(150.0, rel=0.02)
+    straight = correct_corners(g.profile, g.truth, "tjoint", CorrectionParams(curve="line"))
+    # A line on a curved leg biases P4/P5 measurably; the circle does not.
+    err_line = np.abs(straight.points - g.truth).max()
+    err_circ = np.abs(res.points - g.truth).max()
+    assert err_circ < 2e-3 < err_line
+
+
+@pytest.mark.parametrize("root_width,e_r", [(4.0, 0.5), (6.0, 0.0), (0.0, 0.0)])
+def test_vgroove_corners_exact(make_vgroove, root_width, e_r):
+    g = make_vgroove(root_width=root_width, e_r=e_r, rho_edge=0.8)
+    res = correct_corners(g.profile, g.truth + np.array([0.7, -0.5]), "vgroove")
+    assert not res.rejected, res.reason
+    np.testing.assert_allclose(res.points, g.truth, atol=2e-3)
+    assert res.apex == (root_width == 0.0)
+
+
+def test_perturbed_starts_are_pulled_back(make_tjoint):
+    """±1.5 mm starts on 60 random noisy grooves (σ = 0.02 mm): every point back within 0.3 mm,
+    inner corners within 0.05 mm on average."""
+    rng = np.random.default_rng(7)
+    errs = []
+    for _ in range(60):
+        g = make_tjoint(
+            psi=rng.uniform(90, 130),
+            phi_g=rng.uniform(35, 60),
+            w_r=rng.uniform(3, 10),
+            e_r=rng.uniform(-0.3, 1.5),
+            R=rng.uniform(150, 800),
+            rho_edge=rng.uniform(0, 1.0),
+            tilt=rng.uniform(-10, 10),
+        )
+        init = g.truth + rng.uniform(-1.5, 1.5, (5, 2))
+        res = correct_corners(_noisy(g.profile, rng), init, "tjoint")
+        assert not res.rejected, res.reason
+        errs.append(np.hypot(*(res.points - g.truth).T))
+    e = np.array(errs)
+    assert e.max() < 0.3
+    assert e[:, [1, 3]].mean() < 0.05
+    assert e[:, [0, 4]].mean() < 0.02
+
+
+def test_ghosts_and_spikes_are_flagged(make_tjoint):
+    rng = np.random.default_rng(3)
+    g = make_tjoint()
+    p = _noisy(g.profile, rng)
+    valid = np.isfinite(p).all(axis=1)
+    # A ghost run on the leg: 20 points 1.5 mm behind the surface (farther from the sensor).
+    leg_idx = np.flatnonzero(valid & (g.labels > 0) & (p[:, 0] > g.truth[4, 0] + 3))[:20]
+    p[leg_idx, 1] += 1.5
+    # Isolated spikes on the brace wall.
+    wall_idx = np.flatnonzero(valid & (p[:, 0] < g.truth[0, 0] - 5))[::25][:6]
+    p[wall_idx, 1] -= 4.0
+    res = correct_corners(p, g.truth + 0.8, "tjoint")
+    assert not res.rejected, res.reason
+    flagged = np.zeros(len(p), bool)
+    flagged[leg_idx] = True
+    flagged[wall_idx] = True
+    assert res.noise_mask[flagged].mean() == 1.0
+    assert res.noise_mask[valid & ~flagged].mean() < 0.005
+    np.testing.assert_allclose(res.points, g.truth, atol=0.05)
+
+
+def test_guard_keeps_the_estimate_on_a_poor_start(make_tjoint):
+    g = make_tjoint()
+    far = g.truth + np.array([6.0, 0.0])
+    res = correct_corners(g.profile, far, "tjoint")
+    assert res.rejected and res.reason
+    np.testing.assert_array_equal(res.points, far)
+    swapped = g.truth[[3, 1, 2, 0, 4]]
+    res = correct_corners(g.profile, swapped, "tjoint")
+    assert res.rejected
+    np.testing.assert_array_equal(res.points, swapped)
+
+
+def test_non_finite_estimate_and_empty_profile_are_rejected(make_tjoint):
+    g = make_tjoint()
+    bad = g.truth.copy()
+    bad[2, 0] = np.nan
+    assert correct_corners(g.profile, bad, "tjoint").rejected
+    res = correct_corners(np.full((640, 2), np.nan), g.truth, "tjoint")
+    assert res.rejected and res.noise_mask.shape == (640,)
+    with pytest.raises(ValueError, match=r"shape \(5, 2\)"):
+        correct_corners(g.profile, g.truth[:4], "tjoint")
+    with pytest.raises(ValueError, match="unknown groove type"):
+        correct_corners(g.profile, g.truth, "fillet")
+
+
+def test_dropout_gaps_lower_coverage(make_tjoint):
+    g = make_tjoint(w_r=8.0)
+    p = g.profile.copy()
+    bead = (p[:, 0] > g.truth[1, 0] + 0.5) & (p[:, 0] < g.truth[3, 0] - 3.5)
+    p[bead] = np.nan  # most of the bead drops out
+    res = correct_corners(p, g.truth, "tjoint")
+    full = correct_corners(g.profile, g.truth, "tjoint")
+    assert res.coverage["bead"] < 0.6 < full.coverage["bead"]
+
+
+def test_numba_kernels_agree_with_reference_fits():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        s = np.linspace(-10, 10, 150)
+        a = rng.uniform(-1, 1)
+        p = np.c_[s, a * s + 250] + rng.normal(0, 0.05, (150, 2))
+        keep = np.ones(len(p), bool)
+        ok, mx, mz, ux, uz, rms, cnt = _tls(p[:, 0].copy(), p[:, 1].copy(), keep, len(p))
+        ref = fit.fit_line(p)
+        assert ok and cnt == 150
+        np.testing.assert_allclose([mx, mz], ref.m, atol=1e-9)
+        np.testing.assert_allclose([ux, uz], ref.u, atol=1e-9)
+        assert rms == pytest.approx(ref.rms, rel=1e-9)
+
+        t = np.linspace(0, rng.uniform(0.3, 2.0), 120)
+        r0 = rng.uniform(5, 300)
+        q = np.c_[r0 * np.cos(t) + 3, r0 * np.sin(t) + 240] + rng.normal(0, 0.02, (120, 2))
+        keep = np.ones(len(q), bool)
+        ok, cx, cz, r, crms, _ = _circle(q[:, 0].copy(), q[:, 1].copy(), keep, len(q))
+        cref = fit.fit_circle(q)
+        assert ok
+        np.testing.assert_allclose([cx, cz, r], [*cref.c, cref.r], rtol=1e-6, atol=1e-6)
+        assert crms == pytest.approx(cref.rms, rel=1e-5)
+
+    la = fit.fit_line(np.array([[0.0, 0.0], [1.0, 1.0]]))
+    lb = fit.fit_line(np.array([[0.0, 2.0], [2.0, 0.0]]))
+    circ = fit.fit_circle(
+        np.c_[5 * np.cos(np.linspace(0, 3, 50)), 5 * np.sin(np.linspace(0, 3, 50)) + 1]
+    )
+    row = lambda ln: np.array([0.0, *ln.m, *ln.u])  # noqa: E731
+    ok, x, z, _ = _intersect(row(la), row(lb), 0.0, 0.0)
+    np.testing.assert_allclose([x, z], fit.intersect_lines(la, lb), atol=1e-12)
+    horiz = fit.fit_line(np.array([[-10.0, 1.0], [10.0, 1.0]]))
+    ok, x, z, _ = _intersect(row(horiz), np.array([1.0, *circ.c, circ.r, 0.0]), 4.0, 1.0)
+    np.testing.assert_allclose(
+        [x, z], fit.intersect_line_circle(horiz, circ, near=[4, 1]), atol=1e-9
+    )
+
+
+def test_smooth_share_tells_a_plate_from_a_groove(make_tjoint):
+    s = np.linspace(-40, 40, 640)
+    assert smooth_share(np.c_[s, 250 + 0.1 * s]) == 1.0
+    arc = np.c_[s, 250 + np.sqrt(300**2 - s**2) - 300]
+    assert smooth_share(arc) > 0.99
+    assert smooth_share(make_tjoint().profile) < 0.8

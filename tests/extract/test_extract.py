@@ -1,0 +1,280 @@
+"""FeatureExtractor: statuses from evidence, batch = single, mirror, threads, garbage in."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+import weldgroove
+from weldgroove.extract import ExtractorParams, FeatureExtractor, make_extractor, prepare_profile
+from weldgroove.features import GrooveFeatures, Status
+
+
+def _noisy(g, seed=0, sigma=0.02):
+    rng = np.random.default_rng(seed)
+    p = g.profile.copy()
+    p[:, 1] += rng.normal(0.0, sigma, len(p))
+    return p
+
+
+@pytest.fixture
+def groove(make_tjoint):
+    g = make_tjoint(psi=110.0, phi_g=45.0, w_r=6.0, R=400.0)
+    return g, _noisy(g)
+
+
+def test_public_import_and_ok_on_a_clean_groove(groove, oracle):
+    g, p = groove
+    fx = weldgroove.FeatureExtractor(model=oracle(1.5).add(p, g.truth))
+    res = fx(p)
+    assert isinstance(res, GrooveFeatures)
+    assert res.status is Status.OK, res.message
+    np.testing.assert_allclose(res.points, g.truth, atol=0.1)
+    assert res.noise_mask.shape == (640,) and res.n_noise == 0
+    assert set(res.segment_rms) == {"brace_wall", "bevel", "bead", "leg"}
+    assert res.rms_mm < 0.03
+    assert res.initial is not None and np.abs(res.initial - g.truth).max() > 0.3
+    assert {"prepare", "cnn", "correct", "total"} <= set(res.timings_ms)
+    assert res.method == "cnn"
+
+
+def test_cnn_only_returns_the_network_points(groove, oracle):
+    g, p = groove
+    est = oracle(0.2).add(p, g.truth)
+    res = FeatureExtractor(model=est, method="cnn-only")(p)
+    np.testing.assert_array_equal(res.points, res.initial)
+    assert res.status is Status.OK  # within agree_mm of the fits
+    far = FeatureExtractor(model=oracle(1.5, seed=2).add(p, g.truth), method="cnn-only")(p)
+    assert far.status is Status.LOW_CONFIDENCE and "from the corner fits" in far.message
+
+
+def test_statuses_on_constructed_cases(groove, oracle):
+    g, p = groove
+    flat = np.c_[np.linspace(-40, 40, 640), 250 + 0.05 * np.linspace(-40, 40, 640)]
+    every_other = p.copy()
+    every_other[1::2] = np.nan
+    leg_only = p.copy()
+    leg_only[p[:, 0] < g.truth[3, 0] + 1.0] = np.nan
+    wall_bevel = p.copy()
+    wall_bevel[p[:, 0] > g.truth[1, 0] - 0.5] = np.nan
+    one = p[:1]
+    est = oracle(1.0)
+    for q in (p, every_other, leg_only, wall_bevel, flat):
+        est.add(q, g.truth)
+    fx = FeatureExtractor(model=est)
+    cases = {
+        "flat plate": (flat, {Status.NO_GROOVE}),
+        "half the points (every other)": (every_other, {Status.OK}),
+        "groove side missing (leg only)": (leg_only, {Status.NO_GROOVE}),
+        "bead and leg missing": (
+            wall_bevel,
+            {Status.NO_GROOVE, Status.LOW_CONFIDENCE, Status.CORRECTION_REJECTED},
+        ),
+        "all NaN": (np.full((640, 2), np.nan), {Status.TOO_FEW_POINTS}),
+        "one point": (one, {Status.TOO_FEW_POINTS}),
+        "transposed": (p.T, {Status.INVALID_INPUT}),
+        "text": ("not a profile", {Status.INVALID_INPUT}),
+    }
+    for name, (q, want) in cases.items():
+        res = fx(q)
+        assert res.status in want, f"{name}: {res.status} ({res.message})"
+        if res.status is not Status.OK:
+            assert res.message, name
+    res = fx(every_other)
+    np.testing.assert_allclose(res.points, g.truth, atol=0.1)
+
+
+def test_network_failure_and_poor_starts(groove, oracle):
+    g, p = groove
+    nan_fx = FeatureExtractor(model=oracle(default=np.full((5, 2), np.nan)))
+    res = nan_fx(p)
+    assert res.status is Status.LOW_CONFIDENCE and "no estimate" in res.message
+    far = g.truth + np.array([7.0, 0.0])
+    res = FeatureExtractor(model=oracle(default=far))(p)
+    assert res.status is Status.CORRECTION_REJECTED
+    np.testing.assert_array_equal(res.points, far)
+
+
+def test_ghosts_are_in_the_noise_mask(groove, oracle):
+    g, p = groove
+    q = p.copy()
+    idx = np.flatnonzero(np.isfinite(q).all(axis=1) & (q[:, 0] < g.truth[0, 0] - 4))[::30][:5]
+    q[idx, 1] -= 6.0
+    res = FeatureExtractor(model=oracle(1.0).add(q, g.truth))(q)
+    assert res.status is Status.OK, res.message
+    assert res.noise_mask[idx].all() and res.n_noise == len(idx)
+
+
+def test_batch_equals_single_and_threads(make_tjoint, oracle):
+    rng = np.random.default_rng(5)
+    est = oracle(1.0)
+    profiles, truths = [], []
+    for i in range(12):
+        g = make_tjoint(psi=rng.uniform(95, 125), w_r=rng.uniform(4, 9), tilt=rng.uniform(-8, 8))
+        p = _noisy(g, seed=i)
+        est.add(p, g.truth)
+        profiles.append(p)
+        truths.append(g.truth)
+    fx = FeatureExtractor(model=est)
+    batch = fx.batch(np.stack(profiles))
+    singles = [fx(p) for p in profiles]
+    with ThreadPoolExecutor(4) as pool:
+        threaded = list(pool.map(fx, profiles))
+    for b, s, t, truth in zip(batch, singles, threaded, truths, strict=True):
+        np.testing.assert_array_equal(b.points, s.points)
+        np.testing.assert_array_equal(t.points, s.points)
+        assert b.status == s.status == t.status
+        assert np.abs(b.points - truth).max() < 0.3
+    # A bad profile in a batch gets its status; the others are unaffected.
+    mixed = fx.batch([profiles[0], np.zeros((3, 3)), profiles[1]])
+    assert [r.status for r in mixed][1] is Status.INVALID_INPUT
+    np.testing.assert_array_equal(mixed[2].points, singles[1].points)
+
+
+def test_mirror_serves_a_scanner_mounted_the_other_way(groove, oracle):
+    g, p = groove
+    flipped = p[::-1].copy()
+    flipped[:, 0] *= -1
+    truth_flipped = g.truth.copy()
+    truth_flipped[:, 0] *= -1
+    est = oracle(1.0).add(flipped, truth_flipped, mirror=True)
+    res = FeatureExtractor(model=est, mirror=True)(flipped)
+    assert res.status is Status.OK, res.message
+    np.testing.assert_allclose(res.points, truth_flipped, atol=0.1)
+    # Points stay in brace → leg order, now with x decreasing.
+    assert np.all(np.diff(res.points[[0, 1, 3], 0]) < 0)
+
+
+def test_constructor_checks(oracle):
+    with pytest.raises(ValueError, match="method"):
+        FeatureExtractor(model=oracle(), method="ransac")
+    with pytest.raises(TypeError, match="predict"):
+        FeatureExtractor(model=object())
+    with pytest.raises(ValueError, match="does not match"):
+        FeatureExtractor(model=oracle(), groove_type="vgroove")
+    with pytest.raises(ValueError, match="known methods"):
+        make_extractor("magic")
+    with pytest.raises(ValueError, match="min_valid_points"):
+        ExtractorParams(min_valid_points=1)
+
+
+def test_make_extractor_builds_baselines():
+    ext = make_extractor("ransac", groove_type="tjoint")
+    assert callable(ext) and hasattr(ext, "batch")
+    assert make_extractor("ransac-conventional").method == "ransac-conventional"
+
+
+def test_prepare_profile_sanitises():
+    p = np.c_[np.arange(6.0), np.full(6, 250.0)]
+    p[1, 1] = np.inf
+    p[2, 0] = 1e30
+    q, m, n_valid, msg = prepare_profile(p)
+    assert (m, n_valid, msg) == (6, 4, "")
+    assert np.isnan(q[1]).all() and np.isnan(q[2]).all()
+    q, *_ = prepare_profile(p, mirror=True)
+    assert q[0, 0] == -5.0
+    assert prepare_profile(np.zeros((4, 2), complex))[0] is None
+
+
+# --------------------------------------------------------------------------------------------
+# Property tests: whatever comes in, a documented outcome comes out.
+# --------------------------------------------------------------------------------------------
+_FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+def _check(res, n_rows):
+    assert isinstance(res, GrooveFeatures)
+    assert isinstance(res.status, Status)
+    assert res.points.shape == (5, 2)
+    assert res.noise_mask.shape == (n_rows,) and res.noise_mask.dtype == bool
+    if res.status is Status.OK:
+        assert np.isfinite(res.points).all()
+        assert res.message == ""
+    else:
+        assert res.message
+    if res.status in (Status.INVALID_INPUT, Status.TOO_FEW_POINTS, Status.NO_GROOVE):
+        assert not res.ok
+
+
+@pytest.fixture(scope="module")
+def garbage_fx(oracle):
+    return FeatureExtractor(model=oracle())
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    arr=hnp.arrays(
+        dtype=st.sampled_from([np.float64, np.float32, np.int64, np.int16]),
+        shape=st.tuples(st.integers(0, 700), st.just(2)),
+        elements=None,
+    )
+)
+def test_random_arrays_get_a_documented_outcome(garbage_fx, arr):
+    _check(garbage_fx(arr), len(arr))
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    data=st.data(),
+    kind=st.sampled_from(["shape", "dtype", "object", "scalar", "list"]),
+)
+def test_garbage_gets_invalid_input(garbage_fx, data, kind):
+    if kind == "shape":
+        shape = data.draw(
+            st.lists(st.integers(0, 5), min_size=0, max_size=4).filter(
+                lambda s: not (len(s) == 2 and s[1] == 2)
+            )
+        )
+        x = np.zeros(shape)
+    elif kind == "dtype":
+        x = np.zeros((640, 2), dtype=data.draw(st.sampled_from([bool, complex, "U4", "S2"])))
+    elif kind == "object":
+        x = np.array([[None, 1.0]] * 10, dtype=object)
+    elif kind == "scalar":
+        x = data.draw(st.one_of(st.none(), st.integers(), st.text(max_size=5), _FLOATS))
+    else:
+        x = data.draw(st.lists(st.lists(_FLOATS, min_size=1, max_size=3), max_size=5))
+        if len({len(r) for r in x}) == 1 and x and len(x[0]) == 2:
+            x = [*x, [1.0]]  # ragged: never a valid (M, 2)
+    res = garbage_fx(x)
+    assert res.status is Status.INVALID_INPUT, (kind, res.status, res.message)
+    assert res.points.shape == (5, 2) and np.isnan(res.points).all()
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_spikes=st.integers(0, 40),
+    n_drop=st.integers(0, 400),
+    huge=st.booleans(),
+    amp=st.floats(0.0, 8.0),
+)
+def test_corrupted_grooves_get_a_documented_outcome(
+    make_tjoint, oracle, seed, n_spikes, n_drop, huge, amp
+):
+    rng = np.random.default_rng(seed)
+    g = make_tjoint(psi=rng.uniform(92, 130), w_r=rng.uniform(3, 10), tilt=rng.uniform(-10, 10))
+    p = g.profile.copy()
+    p[:, 1] += rng.normal(0, 0.03, len(p))
+    p[rng.integers(0, len(p), n_spikes), 1] += rng.normal(0, 10, n_spikes)
+    start = int(rng.integers(0, len(p)))
+    p[start : start + n_drop] = np.nan
+    if huge:
+        p[rng.integers(0, len(p), 3)] = [1e300, -1e300]
+    est = oracle(amp, seed=seed).add(p, g.truth)
+    res = FeatureExtractor(model=est)(p)
+    _check(res, len(p))
+    if res.status is Status.OK:
+        # 'ok' must be trustworthy: every point within 2 mm of the truth.
+        assert np.abs(res.points - g.truth).max() < 2.0, res

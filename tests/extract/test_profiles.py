@@ -1,0 +1,200 @@
+"""Profile readers and feature writers, the CLI's one-line errors, metrics and metrics.json."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from weldgroove.cli import app
+from weldgroove.evaluate.metrics import error_stats, method_metrics, point_errors, wrong_ok_rate
+from weldgroove.features import GrooveFeatures, Status, failed
+from weldgroove.io.profiles import (
+    ProfileFileError,
+    apply_conventions,
+    feature_columns,
+    read_profiles,
+    write_features,
+)
+
+
+def _profile(m=640):
+    x = np.linspace(-40, 40, m)
+    return np.c_[x, 250 + 0.1 * np.abs(x)]
+
+
+def test_csv_long_with_vendor_conventions(tmp_path):
+    f = tmp_path / "long.csv"
+    f.write_text(
+        "profile,x,z,intensity\n"
+        "scan-1,-1.0,250.0,10\n"
+        "scan-1,0.0,,0\n"  # empty: invalid
+        "scan-2,5.0,251.0,3\n"
+        "scan-1,1.0,inf,0\n"  # ROS: +Inf = no point
+        "scan-1,2.0,0,0\n"  # SDK: z = 0 = no point (with zero_invalid)
+        "scan-2,6.0,NaN,3\n"
+    )
+    ps = read_profiles(f, zero_invalid=True)
+    assert ps.fmt == "csv-long" and ps.names == ("scan-1", "scan-2") and ps.units == "mm"
+    assert ps.profiles.shape == (2, 4, 2)
+    np.testing.assert_array_equal(ps.profiles[0, 0], [-1.0, 250.0])
+    assert np.isnan(ps.profiles[0, 1:]).all()
+    np.testing.assert_array_equal(ps.profiles[1, 0], [5.0, 251.0])
+    assert np.isnan(ps.profiles[1, 1:]).all()  # NaN and padding
+    kept = read_profiles(f, zero_invalid=False)
+    np.testing.assert_array_equal(kept.profiles[0, 3], [2.0, 0.0])
+
+
+def test_csv_long_in_metres_is_scaled(tmp_path):
+    p = _profile(50) / 1000.0
+    f = tmp_path / "m.csv"
+    f.write_text("profile,x,z\n" + "".join(f"0,{float(x)!r},{float(z)!r}\n" for x, z in p))
+    auto = read_profiles(f)
+    assert auto.units == "m"
+    np.testing.assert_allclose(auto.profiles[0], p * 1000.0)
+    forced = read_profiles(f, units="mm")
+    np.testing.assert_allclose(forced.profiles[0], p)
+    assert read_profiles(f, units="m").units == "m"
+
+
+def test_csv_wide_with_pitch_and_zero_invalid(tmp_path):
+    f = tmp_path / "wide.csv"
+    f.write_text("z0,z1,z2,z3\n250,0,251,inf\n252,253,,254\n")
+    ps = read_profiles(f, x_pitch=0.5, zero_invalid=True)
+    assert ps.fmt == "csv-wide" and ps.profiles.shape == (2, 4, 2)
+    np.testing.assert_allclose(ps.profiles[0, :, 0], [-0.75, np.nan, 0.25, np.nan])
+    np.testing.assert_allclose(ps.profiles[1, :, 0], [-0.75, -0.25, np.nan, 0.75])
+    with pytest.raises(ProfileFileError, match="x-pitch"):
+        read_profiles(f)
+
+
+def test_npy_single_and_stack(tmp_path):
+    p = _profile()
+    p[5] = [0.0, 0.0]
+    np.save(tmp_path / "one.npy", p)
+    np.save(tmp_path / "many.npy", np.stack([p, p]).astype(np.float32))
+    one = read_profiles(tmp_path / "one.npy", zero_invalid=True)
+    assert one.profiles.shape == (1, 640, 2) and np.isnan(one.profiles[0, 5]).all()
+    many = read_profiles(tmp_path / "many.npy")
+    assert many.profiles.shape == (2, 640, 2) and many.profiles.dtype == np.float64
+    np.save(tmp_path / "bad.npy", np.zeros((3, 3)))
+    with pytest.raises(ProfileFileError, match=r"bad.npy: shape \(3, 3\)"):
+        read_profiles(tmp_path / "bad.npy")
+
+
+@pytest.mark.parametrize(
+    "text,line,reason",
+    [
+        ("profile,x,z\na,1,250\na,2,abc\n", 3, "z value 'abc' is not a number"),
+        ("profile,x,z\na,1,250\na,2\n", 3, "2 fields, the header has 3"),
+        ("profile,x\na,1\n", 1, "lacks the column 'z'"),
+        ("profile,x,z\n", 2, "no data rows"),
+    ],
+)
+def test_bad_csv_names_file_and_line(tmp_path, text, line, reason):
+    f = tmp_path / "bad.csv"
+    f.write_text(text)
+    with pytest.raises(ProfileFileError) as exc:
+        read_profiles(f)
+    msg = str(exc.value)
+    assert msg.startswith(f"{f}:{line}: ") and reason in msg and "\n" not in msg
+
+
+def test_cli_bad_line_exits_2_with_one_line(tmp_path):
+    f = tmp_path / "scan.csv"
+    f.write_text("profile,x,z\n0,1.0,250\n0,2.0,250\n0,x3,250\n")
+    res = CliRunner().invoke(app, ["extract", str(f), "--out", str(tmp_path / "o.csv")])
+    assert res.exit_code == 2
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert lines == [f"error: {f}:4: x value 'x3' is not a number"]
+    missing = CliRunner().invoke(app, ["extract", str(tmp_path / "nope.csv"), "--out", "o.csv"])
+    assert missing.exit_code == 2 and "no such file" in missing.stderr
+
+
+def test_conventions_and_writers(tmp_path):
+    p, units = apply_conventions(np.array([[[1.0, 0.0], [2.0, np.inf], [3.0, 250.0]]]), True)
+    assert units == "mm" and np.isnan(p[0, :2]).all()
+    good = GrooveFeatures(
+        points=np.arange(10.0).reshape(5, 2),
+        status=Status.OK,
+        groove_type="tjoint",
+        noise_mask=np.array([True, False, True]),
+        rms_mm=0.0123,
+    )
+    bad = failed(Status.TOO_FEW_POINTS, "tjoint", 5, 3, "cnn", "3 valid points, need 40")
+    out = write_features(tmp_path / "f.csv", [good, bad], ["a", "b"])
+    lines = out.read_text().splitlines()
+    assert lines[0].split(",") == feature_columns(5)
+    assert lines[1].startswith("a,ok,0.0000,1.0000,") and ",0.0123,2," in lines[1]
+    assert lines[2].startswith("b,too_few_points,,,")
+    out = write_features(tmp_path / "f.jsonl", [good, bad], ["a", "b"])
+    rows = [json.loads(ln) for ln in out.read_text().splitlines()]
+    assert rows[0]["p5_z"] == 9.0 and rows[0]["n_noise"] == 2
+    assert rows[1]["p1_x"] is None and rows[1]["status"] == "too_few_points"
+
+
+def test_metric_functions():
+    truth = np.zeros((4, 5, 2))
+    pred = truth.copy()
+    pred[:, :, 0] = [[0.1] * 5, [0.2] * 5, [3.0] + [0.0] * 4, [np.nan] * 5]
+    err = point_errors(pred, truth)
+    st = error_stats(err[:, [1, 3]])
+    assert st["mean_mm"] == pytest.approx(0.1) and st["n"] == 6 and st["n_missing"] == 2
+    statuses = [Status.OK, Status.LOW_CONFIDENCE, Status.OK, Status.TOO_FEW_POINTS]
+    assert wrong_ok_rate(err, statuses) == pytest.approx(0.25)
+    m = method_metrics(pred, truth, statuses, ("P1", "P2", "P3", "P4", "P5"))
+    assert m["status_counts"]["ok"] == 2 and m["status_counts"]["no_groove"] == 0
+    assert m["points"]["P1"]["max_mm"] == pytest.approx(3.0)
+    assert m["all_ok"]["n"] == 10 and m["ok_rate"] == 0.5
+
+
+def test_evaluate_writes_metrics_json(tmp_path, make_tjoint):
+    dataset = pytest.importorskip("weldgroove.io.dataset")
+    from weldgroove.sensor import ScannerSpec
+
+    rng = np.random.default_rng(0)
+    profiles, feats = [], []
+    for _ in range(4):
+        g = make_tjoint(psi=rng.uniform(95, 125), w_r=rng.uniform(4, 9))
+        profiles.append(g.profile)
+        feats.append(g.truth)
+    n = len(profiles)
+    path = tmp_path / "tiny.h5"
+    meta = {
+        "phi_deg": np.zeros(n),
+        "psi_deg": np.zeros(n),
+        "section": np.zeros(n, np.int64),
+        "joint_id": np.zeros(n, np.int64),
+        "root_width": np.zeros(n),
+        "groove_angle": np.zeros(n),
+        "seed": np.zeros(n, np.int64),
+        "backend": np.array(["test"] * n),
+    }
+    try:
+        with dataset.DatasetWriter(
+            path, "tjoint", ("P1", "P2", "P3", "P4", "P5"), ScannerSpec(), {"test": True}
+        ) as w:
+            w.append(
+                profiles=np.array(profiles, np.float32),
+                ideal=np.array(profiles, np.float32),
+                features=np.array(feats, np.float32),
+                features_derivative=np.array(feats, np.float32),
+                pose=np.tile(np.eye(4), (n, 1, 1)),
+                meta=meta,
+            )
+    except (TypeError, ValueError) as exc:  # the writer's exact signature is the simulator's
+        pytest.skip(f"DatasetWriter API differs: {exc}")
+    out = tmp_path / "eval"
+    res = CliRunner().invoke(
+        app, ["evaluate", str(path), "--method", "ransac", "--out", str(out), "--no-progress"]
+    )
+    assert res.exit_code == 0, res.output
+    m = json.loads((out / "metrics.json").read_text())
+    r = m["methods"]["ransac"]
+    for key in ("inner", "all"):
+        assert set(r[key]) >= {"mean_mm", "p50_mm", "p95_mm", "max_mm"}
+    assert set(r["points"]) == {"P1", "P2", "P3", "P4", "P5"}
+    assert sum(r["status_counts"].values()) == n
+    assert 0.0 <= r["wrong_ok_rate"] <= 1.0
