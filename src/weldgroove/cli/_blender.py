@@ -1,9 +1,107 @@
-"""Subcommands of this area (see cli/__init__.py)."""
+"""``weldgroove render``: photoreal datasets from the Blender backend (issue 6).
+
+bpy is never imported here: the renders run in worker processes (``weldgroove.simulate.blender``).
+"""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import typer
+
+from ._common import UserError, user_errors
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--resolution must look like 640x480, got {text!r}") from None
+    if w < 16 or h < 16:
+        raise UserError(f"--resolution must be at least 16x16, got {text!r}")
+    return w, h
+
+
+def render(
+    n: int = typer.Option(..., "--n", min=1, help="Number of scanner poses (frames)."),
+    out: Path = typer.Option(..., "--out", help="Dataset file to write (HDF5, schema v1)."),
+    samples: int = typer.Option(16, "--samples", min=1, help="Cycles samples per pixel."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Blender worker processes."),
+    seed: int = typer.Option(0, "--seed", help="Seeds scenes, poses, looks and Cycles."),
+    resolution: str = typer.Option("640x480", "--resolution", help="Camera image size WxH."),
+    keep_images: Path | None = typer.Option(
+        None, "--keep-images", help="Keep every frame's render, ideal image and EXR here."
+    ),
+    points: str = typer.Option(
+        "exr",
+        "--points",
+        help="Raw profile route: exr (the paper's Position-pass lookup) or triangulate "
+        "(camera ray ∩ laser plane, as a real sensor).",
+    ),
+    poses_per_scene: int = typer.Option(6, "--poses-per-scene", min=1),
+    threads: int = typer.Option(
+        0, "--threads", min=0, help="Cycles threads per worker (0: cores / workers)."
+    ),
+    progress: bool = typer.Option(True, "--progress/--no-progress"),
+) -> None:
+    """Render T-joint scans in Blender (Cycles) and write them as a dataset (backend 'blender').
+
+    Per pose: a photoreal image, an ideal image and a position EXR, turned into a 640-point
+    profile by the OpenCV stripe extraction. Needs the 'blender' extra (docs/blender.md).
+
+    Example: weldgroove render --n 200 --out data/blender-test.h5 --samples 16 --workers 2 --seed 1
+    """
+    with user_errors():
+        from ..sensor import ScannerSpec
+        from ..simulate.blender.job import RenderSettings
+        from ..simulate.blender.pool import BlenderUnavailableError
+        from ..simulate.blender.render import write_dataset
+
+        w, h = _resolution(resolution)
+        if points not in ("exr", "triangulate"):
+            raise UserError(f"--points must be exr or triangulate, got {points!r}")
+        if out.suffix not in (".h5", ".hdf5"):
+            raise UserError(f"--out must be an .h5 file, got {out}")
+        n_threads = threads or max(1, (os.cpu_count() or 1) // workers)
+        settings = RenderSettings(width=w, height=h, samples=samples, threads=n_threads)
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        bar = Progress(
+            TextColumn("rendering"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total}"),
+            TextColumn("{task.fields[failed]} failed"),
+            TimeRemainingColumn(),
+            disable=not progress,
+        )
+        failed = 0
+
+        def tick(fr) -> None:
+            nonlocal failed
+            failed += fr.profiles is None
+            bar.update(task, advance=1, failed=failed)
+
+        try:
+            with bar:
+                task = bar.add_task("render", total=n, failed=0)
+                res = write_dataset(
+                    out,
+                    n,
+                    ScannerSpec(),
+                    settings,
+                    workers,
+                    seed,
+                    points=points,
+                    poses_per_scene=poses_per_scene,
+                    keep_images=keep_images,
+                    on_frame=tick,
+                )
+        except BlenderUnavailableError as exc:
+            raise UserError(str(exc)) from None
+        typer.echo(f"wrote {res['written']} profiles to {out} ({res['failed']} frames failed)")
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to ``app``."""
+    app.command()(render)

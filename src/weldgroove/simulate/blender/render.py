@@ -276,3 +276,126 @@ def render_plans(
         for plan in plans:
             (workdir / f"scene_{plan.index:05d}.npz").unlink(missing_ok=True)
         shutil.rmtree(workdir / "logs", ignore_errors=True)
+
+
+SAMPLING_RANGES = {
+    "leg_radius": (300.0, 700.0),
+    "beta": (0.35, 0.85),
+    "theta": (50.0, 90.0),
+    "brace_wall": (10.0, 25.0),
+    "root_gap": (1.5, 4.0),
+    "root_face": (0.5, 2.0),
+    "bead_width": (3.0, 10.0),
+    "bead_convexity": (-0.3, 1.2),
+    "toe_radius": (0.3, 1.2),
+    "waviness_amplitude": (0.1, 0.5),
+    "phi_center": (0.0, 360.0),
+}
+"""The joint ranges of ``_sample_joint`` (stored in the dataset's config)."""
+
+
+def write_dataset(
+    path: str | Path,
+    n: int,
+    spec: ScannerSpec,
+    settings: RenderSettings,
+    workers: int,
+    seed: int,
+    points: str = "exr",
+    poses_per_scene: int = 6,
+    keep_images: str | Path | None = None,
+    on_frame: Callable[[RenderedFrame], None] | None = None,
+) -> dict[str, int]:
+    """Render ``n`` poses and write them as a dataset file (schema v1, backend ``blender``).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output ``.h5``.
+    n : int
+        Number of poses.
+    spec : ScannerSpec
+    settings : RenderSettings
+    workers : int
+        Blender worker processes.
+    seed : int
+        Seeds scenes, poses, appearance and Cycles.
+    points : {"exr", "triangulate"}
+        Which raw profile goes into ``profiles``: the paper's Position-pass lookup, or the
+        camera-ray ∩ laser-plane triangulation of a real sensor (the other one is not stored).
+    poses_per_scene : int
+    keep_images : str or Path, optional
+        Keep every frame's ``_render.png``, ``_ideal.png`` and ``.exr`` here.
+    on_frame : callable, optional
+        Called with every finished frame (progress).
+
+    Returns
+    -------
+    dict
+        ``{"written": …, "failed": …}``.
+
+    Notes
+    -----
+    ``ideal`` is the profile of the ideal image (the paper's), ``features`` the geometric ground
+    truth of the simulator's feature curves, ``features_derivative`` the second-derivative labels
+    of ``ideal`` (``weldgroove.labels.derivative_corners``).
+    """
+    import tempfile
+
+    from ... import __version__
+    from ...grooves import get_groove
+    from ...io.dataset import DatasetWriter
+    from ...labels import derivative_corners
+
+    if points not in ("exr", "triangulate"):
+        raise ValueError(f"points must be 'exr' or 'triangulate', got {points!r}")
+    groove = get_groove("tjoint")
+    plans = sample_plans(n, np.random.default_rng(seed), spec, poses_per_scene=poses_per_scene)
+    config = {
+        "backend": "blender",
+        "groove": "tjoint",
+        "n": n,
+        "seed": seed,
+        "points": points,
+        "poses_per_scene": poses_per_scene,
+        "render": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
+        "sampling": SAMPLING_RANGES,
+        "stripe": {k: getattr(StripeParams(), k) for k in StripeParams.__dataclass_fields__},
+        "version": __version__,
+    }
+    done: list[RenderedFrame] = []
+    failed = 0
+    with tempfile.TemporaryDirectory(prefix="weldgroove-render-") as tmp:
+        work = Path(keep_images) if keep_images is not None else Path(tmp)
+        for fr in render_plans(plans, spec, settings, workers, work, keep_images is not None):
+            if fr.profiles is None:
+                failed += 1
+            else:
+                done.append(fr)
+            if on_frame is not None:
+                on_frame(fr)
+    if not done:
+        raise RuntimeError(f"all {n} frames failed to render")
+    done.sort(key=lambda f: (f.plan.index, f.pose_index))
+    raw = np.stack(
+        [f.profiles.profile if points == "exr" else f.profiles.profile_tri for f in done]
+    )
+    ideal = np.stack([f.profiles.ideal for f in done])
+    labels = np.stack([derivative_corners(p, "tjoint") for p in ideal])
+    meta: dict[str, np.ndarray] = {}
+    for key in done[0].plan.meta:
+        meta[key] = np.array([f.plan.meta[key][f.pose_index] for f in done])
+    meta["joint_id"] = np.array([f.plan.index for f in done], np.int64)
+    meta["seed"] = np.array([f.plan.seed + 7919 * f.pose_index for f in done], np.int64)
+    meta["backend"] = np.array(["blender"] * len(done))
+    meta["saturated"] = np.array([f.profiles.saturated for f in done], np.float32)
+    with DatasetWriter(path, "tjoint", groove.point_names, spec, config) as w:
+        w.append(
+            profiles=raw,
+            ideal=ideal,
+            features=np.stack([f.ground_truth for f in done]),
+            features_derivative=labels,
+            pose=np.stack([f.plan.poses[f.pose_index] for f in done]),
+            meta=meta,
+        )
+    return {"written": len(done), "failed": failed}

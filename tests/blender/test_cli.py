@@ -1,0 +1,67 @@
+"""``weldgroove render`` end to end (tiny), and the rule that the main package never imports bpy."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def test_main_package_never_imports_bpy() -> None:
+    code = (
+        "import sys\n"
+        "import weldgroove.cli, weldgroove.stripe\n"
+        "import weldgroove.simulate.blender.render, weldgroove.simulate.blender.calibrate\n"
+        "import weldgroove.simulate.blender.frames, weldgroove.simulate.blender.pool\n"
+        "assert 'bpy' not in sys.modules, 'bpy was imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_render_without_bpy_fails_with_one_line(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+    from weldgroove.simulate.blender import pool
+
+    monkeypatch.setattr(pool, "bpy_available", lambda python=None: False)
+    res = CliRunner().invoke(
+        app, ["render", "--n", "1", "--out", str(tmp_path / "x.h5"), "--no-progress"]
+    )
+    assert res.exit_code == 2
+    assert "bpy is not installed" in res.output
+    assert not (tmp_path / "x.h5").exists()
+
+
+@pytest.mark.blender
+def test_render_writes_a_blender_dataset(tmp_path: Path) -> None:
+    pytest.importorskip("bpy")
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+    from weldgroove.io.dataset import load_dataset
+
+    out = tmp_path / "b.h5"
+    keep = tmp_path / "images"
+    args = ["render", "--n", "2", "--out", str(out), "--samples", "4", "--resolution", "160x120"]
+    args += ["--poses-per-scene", "2", "--keep-images", str(keep), "--no-progress", "--seed", "3"]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    d = load_dataset(out)
+    assert len(d) == 2
+    assert d.profiles.shape == (2, 640, 2)
+    assert d.ideal is not None and d.features_derivative is not None
+    assert list(d.meta["backend"]) == ["blender", "blender"]
+    assert d.attrs["config"]["render"]["samples"] == 4
+    # the raw profile is close to the ideal one where both are valid (most columns)
+    both = np.isfinite(d.profiles[..., 0]) & np.isfinite(d.ideal[..., 0])
+    assert both.mean() > 0.5
+    err = np.linalg.norm(d.profiles[both] - d.ideal[both], axis=-1)
+    assert np.median(err) < 0.1  # mm
+    assert len(list(keep.glob("*_render.png"))) == 2
+    assert len(list(keep.glob("*.exr"))) == 2
