@@ -6,7 +6,7 @@ import numpy as np
 
 from weldgroove.baselines.segments import (
     adaptive_count,
-    best_runs,
+    longest_runs,
     make_segment,
     merge_segments,
     ransac_segments,
@@ -42,11 +42,21 @@ def test_run_labels_split_on_gaps_and_bridge_single_outliers():
     inl[0, 3] = False  # one outlier inside the first run is bridged
     lab = run_labels(inl, pts, index, gap=1.0)
     assert lab[0].tolist() == [1, 1, 1, 0, 1, 1, 1, 2, 2, 2]
-    size, which = best_runs(lab)
-    assert size.tolist() == [6] and which.tolist() == [1]
+    assert longest_runs(inl, pts, index, gap=1.0).tolist() == [6]
     # index neighbours within index_gap count as contiguous whatever the distance
     lab2 = run_labels(inl, pts, np.arange(10), gap=1.0, index_gap=1)
     assert lab2[0, 7] == lab2[0, 6]
+
+
+def test_longest_runs_matches_run_labels():
+    rng = np.random.default_rng(0)
+    pts = np.cumsum(rng.uniform(0.1, 0.8, (200, 2)), axis=0)
+    index = np.cumsum(rng.integers(1, 3, 200))
+    inl = rng.random((50, 200)) < 0.4
+    inl[7] = False  # a hypothesis without inliers
+    lab = run_labels(inl, pts, index, gap=1.0, index_gap=2)
+    want = [np.bincount(r)[1:].max() if r.any() else 0 for r in lab]
+    assert longest_runs(inl, pts, index, gap=1.0, index_gap=2).tolist() == want
 
 
 def test_two_collinear_pieces_are_separate_segments_then_merge():

@@ -141,14 +141,34 @@ def run_labels(
     return np.where(inliers, np.cumsum(starts, axis=1), 0)
 
 
-def best_runs(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Size and label of the longest run per row of :func:`run_labels` output."""
-    h, n = labels.shape
-    flat = (labels + np.arange(h)[:, None] * (n + 1))[labels > 0]
-    counts = np.bincount(flat, minlength=h * (n + 1)).reshape(h, n + 1)
-    counts[:, 0] = 0
-    best = counts.argmax(axis=1)
-    return counts[np.arange(h), best], best
+def longest_runs(
+    inliers: np.ndarray, points: np.ndarray, index: np.ndarray, gap: float, index_gap: int = 1
+) -> np.ndarray:
+    """Size of the longest contiguous run of inliers per hypothesis (the :func:`run_labels` rule).
+
+    Works on the flat list of inliers only (``np.nonzero`` order: by hypothesis, then profile
+    order), so its cost grows with the number of inliers, not with H × n.
+
+    Returns
+    -------
+    ndarray of int, shape (H,)
+    """
+    h = inliers.shape[0]
+    rows, cols = np.nonzero(inliers)
+    best = np.zeros(h, dtype=int)
+    if len(rows) == 0:
+        return best
+    step = points[cols[1:]] - points[cols[:-1]]
+    linked = (rows[1:] == rows[:-1]) & (
+        (np.einsum("ij,ij->i", step, step) <= gap * gap)
+        | (index[cols[1:]] - index[cols[:-1]] <= index_gap)
+    )
+    start = np.concatenate([[True], ~linked])
+    run_len = np.diff(np.append(np.flatnonzero(start), len(rows)))
+    run_row = rows[start]
+    uniq, first = np.unique(run_row, return_index=True)
+    best[uniq] = np.maximum.reduceat(run_len, first)
+    return best
 
 
 def _refine(
@@ -246,16 +266,19 @@ def ransac_segments(
         while True:
             inl = hypothesis_distances(pp, pairs) < tau_in
             if contiguous:
-                lab = run_labels(inl, pp, pi, gap, index_gap)
-                sizes, which = best_runs(lab)
+                sizes = longest_runs(inl, pp, pi, gap, index_gap)
             else:
                 sizes = inl.sum(axis=1)
             h = int(np.argmax(sizes))
             if sizes[h] > best_size:
                 best_size = int(sizes[h])
-                best_members = (
-                    np.flatnonzero(lab[h] == which[h]) if contiguous else np.flatnonzero(inl[h])
-                )
+                if contiguous:
+                    lab = run_labels(inl[h : h + 1], pp, pi, gap, index_gap)[0]
+                    counts = np.bincount(lab)
+                    counts[0] = 0
+                    best_members = np.flatnonzero(lab == counts.argmax())
+                else:
+                    best_members = np.flatnonzero(inl[h])
             drawn += len(pairs)
             target = max(n_iter, adaptive_count(best_size / len(pool), confidence, n_iter_max))
             if drawn >= min(target, n_iter_max):

@@ -1,0 +1,101 @@
+"""Time and accuracy of the baselines (and CNN + correction, given a model) on the same profiles.
+
+Usage::
+
+    python benchmarks/bench_baselines.py                         # generated grooves, both types
+    python benchmarks/bench_baselines.py --noise clean --n 100
+    python benchmarks/bench_baselines.py --dataset data/test.h5 --n 300 --model tjoint-v1
+    python benchmarks/bench_baselines.py --json > baselines.json
+
+Without ``--dataset`` it falls back to random known grooves
+(:func:`weldgroove.baselines.bench.synthetic_set`): exact profiles of piecewise-linear T-joint and
+V-groove sections, optionally with roughness (σ = 0.02 mm), one ghost run and six spikes.
+Timing is wall time per profile, one call at a time, single process, after three warm-up calls.
+Accuracy is the Euclidean error per feature point against the ground truth (``features`` of the
+dataset); a profile fails when P2 or P4 is missing or off by more than 1 mm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+
+import numpy as np
+
+from weldgroove.baselines import DerivativeExtractor, RansacExtractor
+from weldgroove.baselines.bench import compare_methods, format_table, synthetic_set
+
+BASELINES = ("ransac", "ransac-conventional", "derivative")
+
+
+def _extractors(groove: str, seed: int, model: str | None) -> dict[str, object]:
+    methods: dict[str, object] = {}
+    if model is not None:
+        from weldgroove.extract import make_extractor
+
+        methods["cnn"] = make_extractor("cnn", model=model)
+    methods["ransac"] = RansacExtractor(groove, seed=seed)
+    methods["ransac-conventional"] = RansacExtractor(groove, seed=seed, conventional=True)
+    methods["derivative"] = DerivativeExtractor(groove)
+    return methods
+
+
+def _sets(args: argparse.Namespace) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
+    """(label, groove type, profiles, truth) per profile set."""
+    if args.dataset:
+        from weldgroove.io.dataset import load_dataset
+
+        ds = load_dataset(args.dataset, slice(0, args.n) if args.n else None)
+        return [(os.path.basename(args.dataset), ds.groove_type, ds.profiles, ds.features)]
+    grooves = ("tjoint", "vgroove") if args.groove == "both" else (args.groove,)
+    out = []
+    for k, g in enumerate(grooves):
+        prof, truth = synthetic_set(g, args.n or 100, seed=args.seed + k, noise=args.noise)
+        out.append((f"generated {g} ({args.noise})", g, prof, truth))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--dataset", help="HDF5 dataset file (weldgroove.io.dataset)")
+    ap.add_argument("--n", type=int, default=0, help="profiles per set (default all / 100)")
+    ap.add_argument("--groove", default="both", choices=["tjoint", "vgroove", "both"])
+    ap.add_argument("--noise", default="ghosts", choices=["clean", "rough", "ghosts"])
+    ap.add_argument("--seed", type=int, default=0, help="data seed and RANSAC seed")
+    ap.add_argument("--model", help="also time CNN + correction with this model (name or path)")
+    ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    args = ap.parse_args(argv)
+
+    report = {
+        "machine": {
+            "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "cpu_count": os.cpu_count(),
+        },
+        "sets": [],
+    }
+    for label, groove, profiles, truth in _sets(args):
+        methods = _extractors(groove, args.seed, args.model)
+        ref = "cnn" if "cnn" in methods else "ransac"
+        rows = compare_methods(methods, profiles, truth, reference=ref)
+        report["sets"].append({"label": label, "groove_type": groove, "rows": rows})
+        if not args.json:
+            print(f"\n{label}: {len(profiles)} profiles, time ratio against {ref}")
+            print(format_table(rows))
+    if args.json:
+        json.dump(report, sys.stdout, indent=2, default=float)
+        print()
+    else:
+        m = report["machine"]
+        print(
+            f"\n{m['processor']}, {m['cpu_count']} cores, Python {m['python']}, numpy {m['numpy']}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
