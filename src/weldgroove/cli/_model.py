@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import shlex
-import sys
 from enum import Enum
 from pathlib import Path
 
@@ -27,11 +26,32 @@ class Which(str, Enum):
     last = "last"
 
 
-def _command_line() -> str:
-    return shlex.join(["weldgroove", *sys.argv[1:]])
+def _command_line(ctx: typer.Context) -> str:
+    """The running command with every option spelled out (defaults included), for model cards.
+
+    Rebuilt from the parsed parameters rather than ``sys.argv``, so it is the same however the
+    command was started (console script, ``python -m``, a test runner)."""
+    words = ["weldgroove", ctx.info_name or ""]
+    for param in ctx.command.params:
+        value = ctx.params.get(param.name or "")
+        if isinstance(value, Enum):
+            value = value.value
+        if param.param_type_name == "argument":
+            words.append(str(value))
+        elif value is None or param.param_type_name != "option":
+            continue
+        elif getattr(param, "is_flag", False):
+            if param.secondary_opts:
+                words.append(param.opts[0] if value else param.secondary_opts[0])
+            elif value:
+                words.append(param.opts[0])
+        else:
+            words += [param.opts[0], str(value)]
+    return shlex.join(words)
 
 
 def train(
+    ctx: typer.Context,
     data: Path = typer.Option(..., "--data", help="Training dataset (HDF5, schema v1)."),
     out: Path = typer.Option(..., "--out", help="Run directory (checkpoints, log.csv)."),
     epochs: int = typer.Option(..., "--epochs", min=1, help="Number of epochs."),
@@ -76,7 +96,7 @@ def train(
                 max_profiles=max_profiles,
                 augment=augment,
                 resume=resume,
-                command=_command_line(),
+                command=_command_line(ctx),
             )
             result = run_training(args, progress=progress)
         except (ValueError, FileExistsError) as exc:
@@ -88,6 +108,7 @@ def train(
 
 
 def export(
+    ctx: typer.Context,
     run: Path = typer.Argument(..., help="Training run directory (or a checkpoint file)."),
     out: Path = typer.Option(..., "--out", help="ONNX file to write; the card goes beside it."),
     test_data: Path | None = typer.Option(
@@ -117,7 +138,7 @@ def export(
                 test_data=test_data,
                 test_labels=test_labels.value,
                 which=checkpoint.value,
-                command=_command_line(),
+                command=_command_line(ctx),
                 max_test_profiles=max_test_profiles,
             )
         except ValueError as exc:

@@ -106,7 +106,7 @@ def load_training_data(
     if max_profiles is not None:
         if max_profiles < 1:
             raise ValueError(f"max_profiles must be at least 1, got {max_profiles}")
-        indices = np.arange(max_profiles)
+        indices = slice(0, max_profiles)  # a slice reads contiguously (a list would not)
     ds = load_dataset(path, indices=indices)
     lab = getattr(ds, LABEL_FIELDS[labels])
     if lab is None:
