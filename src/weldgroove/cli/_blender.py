@@ -39,7 +39,15 @@ def render(
         help="Raw profile route: exr (the paper's Position-pass lookup) or triangulate "
         "(camera ray ∩ laser plane, as a real sensor).",
     ),
-    poses_per_scene: int = typer.Option(6, "--poses-per-scene", min=1),
+    distribution: str = typer.Option(
+        "test", "--distribution", help="Simulator distribution (as weldgroove simulate)."
+    ),
+    config_file: Path | None = typer.Option(
+        None, "--config", help="YAML merged over the distribution (as weldgroove simulate)."
+    ),
+    poses_per_scene: int | None = typer.Option(
+        None, "--poses-per-scene", min=1, help="Override the config's poses per scene."
+    ),
     threads: int = typer.Option(
         0, "--threads", min=0, help="Cycles threads per worker (0: cores / workers)."
     ),
@@ -48,12 +56,12 @@ def render(
     """Render T-joint scans in Blender (Cycles) and write them as a dataset (backend 'blender').
 
     Per pose: a photoreal image, an ideal image and a position EXR, turned into a 640-point
-    profile by the OpenCV stripe extraction. Needs the 'blender' extra (docs/blender.md).
+    profile by the OpenCV stripe extraction. Scenes and poses are those of 'weldgroove simulate'
+    with the same distribution, config and seed. Needs the 'blender' extra (docs/blender.md).
 
     Example: weldgroove render --n 200 --out data/blender-test.h5 --samples 16 --workers 2 --seed 1
     """
     with user_errors():
-        from ..sensor import ScannerSpec
         from ..simulate.blender.job import RenderSettings
         from ..simulate.blender.pool import BlenderUnavailableError
         from ..simulate.blender.render import write_dataset
@@ -63,6 +71,15 @@ def render(
             raise UserError(f"--points must be exr or triangulate, got {points!r}")
         if out.suffix not in (".h5", ".hdf5"):
             raise UserError(f"--out must be an .h5 file, got {out}")
+        from ..simulate.config import ConfigError, load_config
+
+        over = {"poses_per_scene": poses_per_scene} if poses_per_scene else None
+        try:
+            config = load_config(distribution, config_file, overrides=over)
+        except ConfigError as exc:
+            raise UserError(str(exc)) from None
+        if config.groove != "tjoint":
+            raise UserError(f"the Blender backend renders T-joints, the config has {config.groove}")
         n_threads = threads or max(1, (os.cpu_count() or 1) // workers)
         settings = RenderSettings(width=w, height=h, samples=samples, threads=n_threads)
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -88,12 +105,11 @@ def render(
                 res = write_dataset(
                     out,
                     n,
-                    ScannerSpec(),
+                    config,
                     settings,
                     workers,
                     seed,
                     points=points,
-                    poses_per_scene=poses_per_scene,
                     keep_images=keep_images,
                     on_frame=tick,
                 )

@@ -5,6 +5,7 @@ Two steps, so that the slow one can run in the background and be resumed::
     python -m weldgroove.simulate.blender.calibrate render --n 240 --out DIR \\
         --samples 8 --resolution 640x480 --workers 2 --seed 0
     python -m weldgroove.simulate.blender.calibrate compare DIR [--figure docs/figures/calibration.png]
+    python -m weldgroove.simulate.blender.calibrate export DIR   # datasets for `weldgroove evaluate`
 
 ``render`` samples scenes and poses (``render.sample_plans``), renders them and stores each frame's
 profiles in ``DIR/frames/`` as soon as it is done (a rerun skips finished frames); the plans are in
@@ -33,7 +34,7 @@ import numpy as np
 from ...sensor import ScannerSpec
 from .job import RenderSettings
 
-__all__ = ["compare", "frame_stats", "load_frames", "main", "render"]
+__all__ = ["compare", "export", "frame_stats", "load_frames", "main", "render"]
 
 
 def _plans_to_json(plans) -> list[dict]:
@@ -312,6 +313,80 @@ def compare(out: Path, configs: dict[str, dict] | None = None, seed: int = 0) ->
     }
 
 
+def export(out: Path, seed: int = 0) -> list[Path]:
+    """Write the calibration frames as dataset files (schema v1) for ``weldgroove evaluate``.
+
+    ``DIR/blender_exr.h5`` (the paper's route), ``DIR/blender_tri.h5`` (triangulated) and
+    ``DIR/fast.h5`` (the fast backend's default model on the same poses and scenes). All three hold
+    the same poses, ground truth and meta; ``ideal`` is the Blender ideal-image profile for the
+    Blender files and the ray-cast ideal for the fast one; ``features_derivative`` are the
+    second-derivative labels of each file's ``ideal``.
+    """
+    from ... import __version__
+    from ...grooves import get_groove
+    from ...io.dataset import DatasetWriter
+    from ...labels import derivative_corners
+    from ..noise import ReflectionConfig, render_profiles
+    from ..raycast import SceneCaster
+    from .render import build_plan_scene
+
+    spec = ScannerSpec()
+    plans, frames = load_frames(out)
+    rng = np.random.default_rng(seed)
+    cols: dict[str, list] = {
+        k: [] for k in ("exr", "tri", "bl_ideal", "fast", "fast_ideal", "gt", "pose")
+    }
+    meta: dict[str, list] = {}
+    for plan in plans:
+        idx = [j for j in range(len(plan.poses)) if (plan.index, j) in frames]
+        if not idx:
+            continue
+        scene = build_plan_scene(plan)
+        sim = render_profiles(SceneCaster(scene), spec, plan.poses[idx], ReflectionConfig(), rng)
+        for a, j in enumerate(idx):
+            fr = frames[(plan.index, j)]
+            cols["exr"].append(fr["profile"])
+            cols["tri"].append(fr["profile_tri"])
+            cols["bl_ideal"].append(fr["ideal"])
+            cols["fast"].append(sim.raw[a])
+            cols["fast_ideal"].append(sim.ideal[a])
+            cols["gt"].append(fr["ground_truth"])
+            cols["pose"].append(plan.poses[j])
+            for k, v in plan.meta.items():
+                meta.setdefault(k, []).append(v[j])
+            meta.setdefault("joint_id", []).append(plan.index)
+            meta.setdefault("seed", []).append(plan.seed + 7919 * j)
+    groove = get_groove("tjoint")
+    settings = json.loads((out / "settings.json").read_text())
+    written = []
+    for name, raw_key, ideal_key, backend in (
+        ("blender_exr", "exr", "bl_ideal", "blender"),
+        ("blender_tri", "tri", "bl_ideal", "blender"),
+        ("fast", "fast", "fast_ideal", "raycast"),
+    ):
+        ideal = np.stack(cols[ideal_key])
+        m = {k: np.asarray(v) for k, v in meta.items()}
+        m["backend"] = np.array([backend] * len(ideal))
+        cfg = {
+            "calibration_dir": str(out),
+            "route": name,
+            "render": settings,
+            "version": __version__,
+        }
+        path = out / f"{name}.h5"
+        with DatasetWriter(path, "tjoint", groove.point_names, spec, cfg) as w:
+            w.append(
+                profiles=np.stack(cols[raw_key]),
+                ideal=ideal,
+                features=np.stack(cols["gt"]),
+                features_derivative=np.stack([derivative_corners(p, "tjoint") for p in ideal]),
+                pose=np.stack(cols["pose"]),
+                meta=m,
+            )
+        written.append(path)
+    return written
+
+
 def _table(res: dict, point_names: tuple[str, ...]) -> str:
     surf = res["surfaces"]
     head = (
@@ -417,7 +492,14 @@ def main(argv: list[str] | None = None) -> int:
         help="fast-backend variant: NAME=JSON overrides, e.g. glossy='{\"ghost_gain\": 2.0}'",
     )
     c.add_argument("--seed", type=int, default=0)
+    e = sub.add_parser("export", help="write the frames as dataset files for weldgroove evaluate")
+    e.add_argument("out", type=Path)
+    e.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
+    if a.cmd == "export":
+        for p in export(a.out, a.seed):
+            print(p)
+        return 0
     if a.cmd == "render":
         w, h = (int(v) for v in a.resolution.lower().split("x"))
         render(a.n, a.out, a.samples, w, h, a.workers, a.seed, a.threads, a.nice)

@@ -4,7 +4,15 @@ The scenes are the simulator's (``weldgroove.simulate.scene.build_tjoint_scene``
 fast backend casts rays on) and so are the poses (``weldgroove.simulate.plan.tjoint_poses``) and
 the ground truth (``ground_truth``). Only the appearance and the image formation differ.
 
-Joint ranges drawn per scene (uniform; mm and degrees):
+Two ways to choose scenes:
+
+- ``plans_from_config``: exactly the scenes, materials and poses of ``weldgroove simulate`` for the
+  same generator config, seed and N (what ``weldgroove render`` uses), so a Blender file and a
+  fast-backend file can be compared row by row;
+- ``sample_plans``: the calibration set's own, smaller joints (``CALIBRATION_RANGES``), with the
+  simulator's default materials and pose jitter.
+
+Calibration joint ranges, drawn per scene (uniform; mm and degrees):
 
 ==================  ===============  ==================  ===============
 leg radius R        300–700          brace/leg ratio β    0.35–0.85
@@ -36,7 +44,16 @@ from .job import RenderSettings, make_job
 from .looks import sample_look_for_materials
 from .pool import Frame, FrameResult, WorkerPool
 
-__all__ = ["RenderedFrame", "ScenePlan", "build_plan_scene", "render_plans", "sample_plans"]
+__all__ = [
+    "CALIBRATION_RANGES",
+    "RenderedFrame",
+    "ScenePlan",
+    "build_plan_scene",
+    "plans_from_config",
+    "render_plans",
+    "sample_plans",
+    "write_dataset",
+]
 
 
 @dataclass(frozen=True)
@@ -59,6 +76,10 @@ class ScenePlan:
         Seeds the scene's appearance and the frames' Cycles seeds.
     half_length : float
         Half length of the meshed patch along the seam, mm.
+    seam_step : float
+        Section spacing of the mesh along the seam, mm.
+    materials : dict of str to Material, optional
+        Per-surface materials (default the simulator's ``DEFAULT_MATERIALS``).
     """
 
     index: int
@@ -69,6 +90,8 @@ class ScenePlan:
     meta: dict = field(repr=False)
     seed: int
     half_length: float = 40.0
+    seam_step: float = 1.0
+    materials: dict | None = field(default=None, repr=False)
 
 
 def _sample_joint(rng: np.random.Generator):
@@ -168,7 +191,81 @@ def build_plan_scene(plan: ScenePlan):
     """The simulator's mesh of a plan's joint patch (``build_tjoint_scene``)."""
     from ..scene import build_tjoint_scene
 
-    return build_tjoint_scene(plan.joint, plan.prep, plan.phi_center, half_length=plan.half_length)
+    return build_tjoint_scene(
+        plan.joint,
+        plan.prep,
+        plan.phi_center,
+        half_length=plan.half_length,
+        seam_step=plan.seam_step,
+        materials=plan.materials,
+    )
+
+
+def plans_from_config(config, n: int, seed: int) -> list[ScenePlan]:
+    """The scenes and poses that ``weldgroove simulate`` makes for the same config, seed and N.
+
+    Row i of a Blender dataset made from these plans has the pose, joint, materials and ground
+    truth of row i of ``weldgroove.simulate.generate.generate_dataset(config, …, n, seed)``: the
+    random draws follow ``generate.render_scene`` (random-scene mode, T-joints) draw for draw, which
+    ``tests/blender/test_render_plans.py`` checks.
+
+    Parameters
+    ----------
+    config : GeneratorConfig
+        ``groove`` must be ``"tjoint"``.
+    n : int
+        Rows.
+    seed : int
+
+    Returns
+    -------
+    list of ScenePlan
+    """
+    from ...geometry.tjoint import _saddle_derivative
+    from ..generate import (
+        _jitter,
+        _materials,
+        _u,
+        make_plan,
+        sample_tjoint,
+        scanner_from,
+        scene_rng,
+    )
+    from ..plan import tjoint_poses
+
+    if config.groove != "tjoint":
+        raise ValueError(f"the Blender backend renders T-joints, got groove {config.groove!r}")
+    spec = scanner_from(config)
+    plan = make_plan(config, n, None, seed)
+    plans = []
+    for k in range(plan.n_scenes):
+        rng = scene_rng(seed, config.seed_salt, k)
+        joint, prep = sample_tjoint(rng, config)
+        center = _u(rng, config.tjoint.phi)
+        rate = np.linalg.norm(_saddle_derivative(joint, center)) * np.pi / 180.0
+        spread = config.pose_spread / max(rate, 1e-6)
+        phis = center + rng.uniform(-spread, spread, config.poses_per_scene)
+        mats = _materials(rng, config, ("brace_wall", "bevel", "bead", "leg", "root_face"))
+        view = rng.uniform(*config.view_fraction, len(phis))
+        T, meta = tjoint_poses(
+            joint, prep, phis, spec, _jitter(config.jitter), rng, view_fraction=view
+        )
+        rows = int(plan.starts[k + 1] - plan.starts[k])
+        plans.append(
+            ScenePlan(
+                index=k,
+                joint=joint,
+                prep=prep,
+                phi_center=float(center),
+                poses=T[:rows],
+                meta={key: np.asarray(v)[:rows] for key, v in meta.items()},
+                seed=int(np.random.SeedSequence([seed, k, 6]).generate_state(1)[0] & 0x7FFFFFFF),
+                half_length=config.patch_half_length,
+                seam_step=config.seam_step,
+                materials=mats,
+            )
+        )
+    return plans
 
 
 @dataclass(frozen=True)
@@ -278,7 +375,7 @@ def render_plans(
         shutil.rmtree(workdir / "logs", ignore_errors=True)
 
 
-SAMPLING_RANGES = {
+CALIBRATION_RANGES = {
     "leg_radius": (300.0, 700.0),
     "beta": (0.35, 0.85),
     "theta": (50.0, 90.0),
@@ -291,18 +388,17 @@ SAMPLING_RANGES = {
     "waviness_amplitude": (0.1, 0.5),
     "phi_center": (0.0, 360.0),
 }
-"""The joint ranges of ``_sample_joint`` (stored in the dataset's config)."""
+"""The joint ranges of ``sample_plans`` (the calibration set), as in the module docstring."""
 
 
 def write_dataset(
     path: str | Path,
     n: int,
-    spec: ScannerSpec,
+    config,
     settings: RenderSettings,
     workers: int,
     seed: int,
     points: str = "exr",
-    poses_per_scene: int = 6,
     keep_images: str | Path | None = None,
     on_frame: Callable[[RenderedFrame], None] | None = None,
 ) -> dict[str, int]:
@@ -314,16 +410,16 @@ def write_dataset(
         Output ``.h5``.
     n : int
         Number of poses.
-    spec : ScannerSpec
+    config : GeneratorConfig
+        The simulator's generator config (``weldgroove.simulate.config.load_config``): the same
+        scenes and poses as ``weldgroove simulate`` with this config and seed (``plans_from_config``).
     settings : RenderSettings
     workers : int
         Blender worker processes.
     seed : int
-        Seeds scenes, poses, appearance and Cycles.
     points : {"exr", "triangulate"}
         Which raw profile goes into ``profiles``: the paper's Position-pass lookup, or the
-        camera-ray ∩ laser-plane triangulation of a real sensor (the other one is not stored).
-    poses_per_scene : int
+        camera-ray ∩ laser-plane triangulation of a real sensor.
     keep_images : str or Path, optional
         Keep every frame's ``_render.png``, ``_ideal.png`` and ``.exr`` here.
     on_frame : callable, optional
@@ -332,7 +428,7 @@ def write_dataset(
     Returns
     -------
     dict
-        ``{"written": …, "failed": …}``.
+        ``{"written": …, "failed": …}``. Failed frames are left out of the file.
 
     Notes
     -----
@@ -346,20 +442,21 @@ def write_dataset(
     from ...grooves import get_groove
     from ...io.dataset import DatasetWriter
     from ...labels import derivative_corners
+    from ..generate import scanner_from
 
     if points not in ("exr", "triangulate"):
         raise ValueError(f"points must be 'exr' or 'triangulate', got {points!r}")
     groove = get_groove("tjoint")
-    plans = sample_plans(n, np.random.default_rng(seed), spec, poses_per_scene=poses_per_scene)
-    config = {
+    spec = scanner_from(config)
+    plans = plans_from_config(config, n, seed)
+    file_config = {
+        "generator": config.to_json_dict(),
+        "seed": int(seed),
+        "n": int(n),
+        "mode": "random",
         "backend": "blender",
-        "groove": "tjoint",
-        "n": n,
-        "seed": seed,
         "points": points,
-        "poses_per_scene": poses_per_scene,
         "render": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
-        "sampling": SAMPLING_RANGES,
         "stripe": {k: getattr(StripeParams(), k) for k in StripeParams.__dataclass_fields__},
         "version": __version__,
     }
@@ -386,10 +483,14 @@ def write_dataset(
     for key in done[0].plan.meta:
         meta[key] = np.array([f.plan.meta[key][f.pose_index] for f in done])
     meta["joint_id"] = np.array([f.plan.index for f in done], np.int64)
-    meta["seed"] = np.array([f.plan.seed + 7919 * f.pose_index for f in done], np.int64)
+    meta["scene"] = np.array([f.plan.index for f in done], np.int64)
+    meta["pose_index"] = np.array([f.pose_index for f in done], np.int64)
+    meta["seed"] = np.full(len(done), seed, np.int64)
     meta["backend"] = np.array(["blender"] * len(done))
     meta["saturated"] = np.array([f.profiles.saturated for f in done], np.float32)
-    with DatasetWriter(path, "tjoint", groove.point_names, spec, config) as w:
+    for key in ("R", "r", "theta", "t_b"):
+        meta[key] = np.array([getattr(f.plan.joint, key) for f in done], float)
+    with DatasetWriter(path, "tjoint", groove.point_names, spec, file_config) as w:
         w.append(
             profiles=raw,
             ideal=ideal,
