@@ -1,0 +1,43 @@
+# Training distribution of the ray-cast simulator (weldgroove simulate --distribution train).
+# Ranges are [low, high], sampled uniformly per joint; every key is documented in
+# weldgroove/simulate/config.py and docs/simulator.md. Units: mm and degrees.
+groove: tjoint
+distribution: train
+seed_salt: 0            # train and test draw from disjoint seed streams
+poses_per_scene: 25     # one mesh patch serves this many jittered poses
+pose_spread: 15.0       # poses within ±15 mm of the patch centre along the seam
+patch_half_length: 50.0
+seam_step: 1.5
+view_fraction: [0.4, 0.6]   # optical axis at this fraction of the groove angle from the leg
+jitter: {standoff: 20.0, tilt: 5.0, roll: 8.0, yaw: 3.0, lateral: 5.0}
+material_jitter: {albedo: [0.7, 1.3], specular: [0.6, 1.5], roughness: [0.7, 1.4]}
+tjoint:
+  leg_diameter: [600.0, 2000.0]
+  beta: [0.3, 0.9]
+  theta: [60.0, 90.0]
+  brace_wall: [12.0, 40.0]
+  eccentricity: [0.0, 0.0]
+  root_gap: [1.5, 5.0]
+  root_face: [0.0, 2.0]
+  bead_width: [3.0, 10.0]
+  bead_width_variation: [0.0, 1.0]
+  bead_convexity: [-0.5, 2.0]
+  toe_radius: [0.3, 1.5]
+  bead_fill: [0.2, 0.9]
+  groove_bias: [0.0, 1.0]
+  min_wall_angle: [20.0, 20.0]
+  waviness_amplitude: [0.0, 0.25]
+  waviness_wavelength: [6.0, 15.0]
+  waviness_seam_wavelength: [30.0, 120.0]
+  phi: [0.0, 360.0]
+vgroove:
+  thickness: [8.0, 30.0]
+  bevel_angle: [20.0, 35.0]
+  bevel_asymmetry: [-3.0, 3.0]
+  root_gap: [0.0, 3.0]
+  root_face: [0.0, 2.0]
+  misalignment: [-1.0, 1.0]
+  bead_probability: 0.7
+  bead_width_margin: [1.0, 5.0]
+  bead_convexity: [-0.3, 1.5]
+  toe_radius: [0.3, 1.0]

@@ -1,0 +1,224 @@
+"""Generator configuration: joint-parameter distributions, poses, materials and the noise model.
+
+Validated once at the edge (pydantic); the generator works with plain values. Named distributions
+live as YAML files in ``weldgroove/configs/`` (``train.yaml``, ``test.yaml``); a user YAML given with
+``--config`` is merged over the chosen distribution (nested keys override one by one).
+
+Ranges are ``[low, high]`` pairs sampled uniformly (``[v, v]`` fixes a value).
+"""
+
+from __future__ import annotations
+
+import copy
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .noise import PRESETS, ReflectionConfig
+
+__all__ = [
+    "ConfigError",
+    "GeneratorConfig",
+    "TJointDistribution",
+    "VGrooveDistribution",
+    "load_config",
+]
+
+Range = tuple[float, float]
+
+
+class ConfigError(ValueError):
+    """A generator config (YAML or override) is invalid; the message says which key and why."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _check_range(v):
+    lo, hi = v
+    if hi < lo:
+        raise ValueError(f"range [{lo}, {hi}] has high < low")
+    return v
+
+
+class TJointDistribution(_Model):
+    """Distribution of T/Y joints and their groove preparation (mm, degrees)."""
+
+    leg_diameter: Range = Field((600.0, 2000.0), description="leg outer diameter 2R")
+    beta: Range = Field((0.3, 0.9), description="diameter ratio r/R")
+    theta: Range = Field((60.0, 90.0), description="brace angle")
+    brace_wall: Range = Field((12.0, 40.0), description="brace wall thickness t_b")
+    eccentricity: Range = Field(
+        (0.0, 0.0), description="brace axis offset e, as a fraction of R - r"
+    )
+    root_gap: Range = Field((1.5, 5.0), description="root opening g")
+    root_face: Range = Field((0.0, 2.0), description="root face f")
+    bead_width: Range = Field((3.0, 10.0), description="root bead width w_r")
+    bead_width_variation: Range = Field((0.0, 1.0), description="w_r variation round the joint")
+    bead_convexity: Range = Field((-0.5, 2.0), description="bead sagitta e_r (+ convex)")
+    toe_radius: Range = Field((0.3, 1.5), description="bead toe blend radius ρ")
+    bead_fill: Range = Field((0.2, 0.9), description="bead toe height on the bevel (fraction)")
+    groove_bias: Range = Field((0.0, 1.0), description="groove angle inside its zone band")
+    min_wall_angle: Range = Field((20.0, 20.0), description="least bevel-to-wall angle ε")
+    waviness_amplitude: Range = Field((0.0, 0.25), description="bevel waviness amplitude")
+    waviness_wavelength: Range = Field((6.0, 15.0), description="bevel waviness wavelength")
+    waviness_seam_wavelength: Range = Field((30.0, 120.0), description="waviness along the seam")
+    phi: Range = Field((0.0, 360.0), description="patch centre angle φ")
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _ranges_ok(cls, v):
+        return _check_range(v) if isinstance(v, tuple) and len(v) == 2 else v
+
+
+class VGrooveDistribution(_Model):
+    """Distribution of V-groove butt joints (mm, degrees)."""
+
+    thickness: Range = Field((8.0, 30.0), description="plate thickness t")
+    bevel_angle: Range = Field((20.0, 35.0), description="bevel angle per plate (from vertical)")
+    bevel_asymmetry: Range = Field((-3.0, 3.0), description="right minus left bevel angle")
+    root_gap: Range = Field((0.0, 3.0), description="root gap b")
+    root_face: Range = Field((0.0, 2.0), description="root face c")
+    misalignment: Range = Field((-1.0, 1.0), description="right plate height offset m")
+    bead_probability: float = Field(0.7, ge=0, le=1, description="share of joints with a root bead")
+    bead_width_margin: Range = Field((1.0, 5.0), description="bead width minus the gap")
+    bead_convexity: Range = Field((-0.3, 1.5), description="bead sagitta")
+    toe_radius: Range = Field((0.3, 1.0), description="bead toe blend radius")
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _ranges_ok(cls, v):
+        return _check_range(v) if isinstance(v, tuple) and len(v) == 2 else v
+
+
+class JitterConfig(_Model):
+    """Pose jitter half-widths (see :class:`weldgroove.simulate.plan.PoseJitter`)."""
+
+    standoff: float = Field(20.0, ge=0, description="mm")
+    tilt: float = Field(5.0, ge=0, description="deg, about sensor x")
+    roll: float = Field(8.0, ge=0, description="deg, about sensor y")
+    yaw: float = Field(3.0, ge=0, description="deg, about sensor z")
+    lateral: float = Field(5.0, ge=0, description="mm along sensor x")
+
+
+class MaterialJitter(_Model):
+    """Per-scene multiplicative ranges applied to every surface's material."""
+
+    albedo: Range = Field((0.7, 1.3))
+    specular: Range = Field((0.6, 1.5))
+    roughness: Range = Field((0.7, 1.4))
+
+
+class ScanPlanConfig(_Model):
+    """One whole joint scanned in steps (``--scan full|sector``)."""
+
+    phi_start: float = Field(0.0, description="first angle, degrees")
+    phi_end: float = Field(360.0, description="last angle, degrees (exclusive for a full turn)")
+    scene_span: float = Field(40.0, gt=0, description="seam length served by one mesh patch, mm")
+    jitter: JitterConfig = Field(
+        JitterConfig(standoff=2.0, tilt=1.0, roll=1.0, yaw=0.5, lateral=1.0),
+        description="robot tracking error along the scan",
+    )
+
+
+class GeneratorConfig(_Model):
+    """Everything that decides a generated dataset (stored in the file as JSON)."""
+
+    groove: Literal["tjoint", "vgroove"] = "tjoint"
+    distribution: str = Field("train", description="name of the distribution")
+    seed_salt: int = Field(
+        0, description="mixed into every seed: disjoint streams per distribution"
+    )
+    poses_per_scene: int = Field(25, ge=1, le=1000, description="poses taken from one mesh")
+    pose_spread: float = Field(15.0, ge=0, description="poses within ±this along the seam, mm")
+    patch_half_length: float = Field(50.0, gt=10, description="mesh patch half length, mm")
+    seam_step: float = Field(1.5, gt=0, description="section spacing along the seam, mm")
+    view_fraction: Range = Field((0.4, 0.6), description="optical axis angle / groove angle")
+    jitter: JitterConfig = JitterConfig()
+    materials: dict[str, dict[str, float]] = Field(
+        default_factory=dict, description="per-surface Material field overrides"
+    )
+    material_jitter: MaterialJitter = MaterialJitter()
+    reflection: ReflectionConfig = ReflectionConfig()
+    tjoint: TJointDistribution = TJointDistribution()
+    vgroove: VGrooveDistribution = VGrooveDistribution()
+    scan: ScanPlanConfig = ScanPlanConfig()
+    scanner: dict[str, float | int | str] = Field(
+        default_factory=dict, description="ScannerSpec field overrides"
+    )
+    scenes_per_shard: int = Field(8, ge=1, description="scenes per shard file (resume granularity)")
+    backend: Literal["raycast"] = "raycast"
+
+    def to_json_dict(self) -> dict:
+        return self.model_dump(mode="json")
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _read_yaml(text: str, where: str) -> dict:
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{where}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"{where}: expected a mapping at the top level, got {type(data).__name__}"
+        )
+    return data
+
+
+def builtin_distributions() -> list[str]:
+    """Names of the YAML distributions shipped in ``weldgroove/configs``."""
+    files = resources.files("weldgroove").joinpath("configs")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
+
+
+def load_config(
+    distribution: str = "train",
+    config_file: str | Path | None = None,
+    preset: str | None = None,
+    overrides: dict | None = None,
+) -> GeneratorConfig:
+    """The generator config: a named distribution, then a user YAML, then a noise preset, then
+    explicit overrides (each merged over the previous).
+
+    Raises
+    ------
+    ConfigError
+        Unknown distribution or preset, unreadable YAML, or a value that fails validation (the
+        message names the key).
+    """
+    names = builtin_distributions()
+    if distribution not in names:
+        raise ConfigError(f"unknown distribution {distribution!r}; known: {', '.join(names)}")
+    text = resources.files("weldgroove").joinpath("configs", f"{distribution}.yaml").read_text()
+    data = _read_yaml(text, f"configs/{distribution}.yaml")
+    if config_file is not None:
+        p = Path(config_file)
+        if not p.is_file():
+            raise ConfigError(f"{p}: config file not found")
+        data = _deep_merge(data, _read_yaml(p.read_text(), str(p)))
+    if preset is not None:
+        if preset not in PRESETS:
+            raise ConfigError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
+        data = _deep_merge(data, {"reflection": PRESETS[preset].model_dump(mode="json")})
+    if overrides:
+        data = _deep_merge(data, overrides)
+    try:
+        return GeneratorConfig(**data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = ".".join(str(x) for x in err["loc"])
+        raise ConfigError(f"config key {loc!r}: {err['msg']} (got {err.get('input')!r})") from None
