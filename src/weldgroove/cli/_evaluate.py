@@ -1,9 +1,209 @@
-"""Subcommands of this area (see cli/__init__.py)."""
+"""``weldgroove bench`` and ``weldgroove demo``: the paper's Section IV as commands."""
 
 from __future__ import annotations
 
+import json
+import tempfile
+import time
+from pathlib import Path
+
 import typer
+
+from ._common import UserError, user_errors
+
+
+def _simulate(
+    out: Path,
+    n: int,
+    seed: int,
+    workers: int,
+    scan: str | None,
+    label: str,
+    distribution: str = "test",
+) -> Path:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from ..simulate.config import load_config
+    from ..simulate.generate import generate_dataset
+
+    cfg = load_config(distribution)
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    ) as bar:
+        task = bar.add_task(label, total=n)
+        return generate_dataset(
+            cfg,
+            out,
+            n,
+            seed=seed,
+            workers=workers,
+            scan=scan,
+            overwrite=True,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+
+
+def _run_methods(profiles, methods, model, groove_type, seed):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from ..evaluate.report import run_methods
+
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    ) as bar:
+        tasks = {m: bar.add_task(f"extract ({m})", total=len(profiles)) for m in methods}
+        return run_methods(
+            profiles,
+            methods,
+            model=model,
+            groove_type=groove_type,
+            seed=seed,
+            progress=lambda m, done, total: bar.update(tasks[m], completed=done),
+        )
+
+
+def bench(
+    data: Path | None = typer.Option(
+        None, "--data", help="Dataset to time on (default: simulate a test set)."
+    ),
+    n: int = typer.Option(300, "--n", min=1, help="Profiles (and CNN forward passes) to time."),
+    model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or ONNX path."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the simulated set and of RANSAC."),
+    no_ransac: bool = typer.Option(False, "--no-ransac", help="Skip the (slow) RANSAC timing."),
+    json_out: Path | None = typer.Option(None, "--json", help="Also write the results as JSON."),
+) -> None:
+    """Time CNN inference (batch 1, as the paper: 300 passes), correction, the whole extractor and
+    RANSAC on the same profiles in one run, on one thread; print medians, p99 and ratios.
+
+    Example: weldgroove bench --json bench.json
+    """
+    with user_errors():
+        from ..evaluate.bench import format_bench, run_bench
+        from ..io.dataset import DatasetError, load_dataset
+        from ..model.runtime import ModelError
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = data or _simulate(
+                Path(tmp) / "bench.h5", n, seed, 1, None, "simulate test profiles"
+            )
+            try:
+                ds = load_dataset(path)
+            except DatasetError as exc:
+                raise UserError(str(exc)) from None
+        try:
+            result = run_bench(
+                ds.profiles[:n],
+                model_name=model,
+                n_cnn=n,
+                n_profiles=min(n, len(ds.profiles)),
+                ransac=not no_ransac,
+                seed=seed,
+            )
+        except ModelError as exc:
+            raise UserError(str(exc)) from None
+        typer.echo(format_bench(result))
+        if json_out is not None:
+            json_out.parent.mkdir(parents=True, exist_ok=True)
+            json_out.write_text(json.dumps(result, indent=2))
+            typer.echo(f"wrote {json_out}")
+
+
+def demo(
+    out: Path = typer.Option(Path("weldgroove-demo"), "--out", "-o", help="Output folder."),
+    n: int = typer.Option(
+        650, "--n", min=12, help="Profiles around the joint (the paper's real set: ~650)."
+    ),
+    seed: int = typer.Option(2024, "--seed", help="Seed of the simulated joint and its noise."),
+    workers: int = typer.Option(2, "--workers", "-w", min=1, help="Simulation worker processes."),
+    model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or ONNX path."),
+    no_ransac: bool = typer.Option(False, "--no-ransac", help="Skip the RANSAC comparison."),
+) -> None:
+    """The main job, no files needed: simulate a full scan around one T-joint, extract its feature
+    points with the shipped model, print accuracy per section and timing against RANSAC, and write
+    the figures and a report.
+
+    Example: weldgroove demo --out weldgroove-demo
+    """
+    with user_errors():
+        from rich.console import Console
+        from rich.table import Table
+
+        from ..evaluate.bench import format_bench, run_bench
+        from ..evaluate.report import write_report
+        from ..io.dataset import load_dataset
+        from ..model.runtime import ModelError, OnnxGrooveModel
+
+        console = Console()
+        t0 = time.perf_counter()
+        out.mkdir(parents=True, exist_ok=True)
+        try:
+            net = OnnxGrooveModel.load(model)
+        except ModelError as exc:
+            raise UserError(str(exc)) from None
+        if net.groove_type != "tjoint":
+            raise UserError(f"the demo scans a T-joint; model {model!r} is for {net.groove_type!r}")
+        path = _simulate(
+            out / "joint_scan.h5", n, seed, workers, "full", "simulate joint scan (360°)"
+        )
+        ds = load_dataset(path)
+        methods = ["cnn"] + ([] if no_ransac else ["ransac"])
+        results = _run_methods(ds.profiles, methods, net, "tjoint", seed)
+        console.print("timing the stages on 300 profiles …")
+        b = run_bench(
+            ds.profiles,
+            model_name=model,
+            n_cnn=300,
+            n_profiles=min(300, len(ds.profiles)),
+            ransac=not no_ransac,
+            seed=seed,
+        )
+        metrics = write_report(
+            out,
+            ds,
+            results,
+            bench=b,
+            title="weldgroove demo: one simulated T-joint",
+            source=f"weldgroove demo --n {n} --seed {seed}",
+        )
+
+        m = metrics["methods"]
+        table = Table(
+            title="Inner-corner error per section (mean ± std, mm) against the simulated truth"
+        )
+        table.add_column("section")
+        for k in m:
+            table.add_column(k, justify="right")
+        for j, sec in enumerate(m["cnn"]["sections"]):
+            cells = []
+            for k in m:
+                s = m[k]["sections"][j]["inner"]
+                cells.append(
+                    "–" if s["mean_mm"] is None else f"{s['mean_mm']:.3f} ± {s['std_mm']:.3f}"
+                )
+            table.add_row(f"{sec['name']} ({sec['n_profiles']})", *cells)
+        overall = []
+        for k in m:
+            v = m[k]
+            overall.append(f"{v['inner']['mean_mm']:.3f} (all {v['all']['mean_mm']:.3f})")
+        table.add_row("all sections (inner, all points)", *overall)
+        console.print(table)
+        counts = {k: {s: c for s, c in m[k]["status_counts"].items() if c} for k in m}
+        console.print(f"statuses: {counts}")
+        console.print(format_bench(b))
+        console.print(
+            f"report: {out / 'report.md'}\nmetrics: {out / 'metrics.json'}\n"
+            f"figures: {', '.join(sorted(p.name for p in out.glob('*.png')))}\n"
+            f"data: {path}\ndone in {time.perf_counter() - t0:.0f} s"
+        )
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to ``app``."""
+    """Add ``bench`` and ``demo``."""
+    app.command()(bench)
+    app.command()(demo)
