@@ -100,6 +100,7 @@ def figure_profile(
     sel = sel[np.isfinite(sel).all(1)]
     if len(sel):
         lo, hi = sel.min(0) - margin_mm, sel.max(0) + margin_mm
+        a1.set_aspect("equal", adjustable="box")
         a1.set_xlim(lo[0], hi[0])
         a1.set_ylim(hi[1], lo[1])
     a1.set_title("close-up: inner corners")
