@@ -117,7 +117,7 @@ def _line_profile_crossing(p0, d, curve):
 def derivative_corners(
     profile: np.ndarray,
     groove_type: str = "tjoint",
-    spacing: float = 0.05,
+    spacing: float = 0.1,
     smooth: float = 0.25,
     min_points: int = 30,
     min_turn_deg: float = 8.0,

@@ -488,7 +488,8 @@ def tjoint_sections(
     prep: GroovePrep,
     phi: np.ndarray,
     n_bevel: int | None = None,
-    bevel_step: float = 0.1,
+    bevel_step: float | None = None,
+    chord_tolerance: float = 0.004,
     n_arc: int = 48,
     n_fillet: int = 10,
 ) -> TJointSections:
@@ -503,9 +504,12 @@ def tjoint_sections(
     n_bevel : int, optional
         Samples along each bevel face (same for every section, so sections can be swept into a
         grid mesh); default from ``bevel_step``.
-    bevel_step : float
-        Target spacing of bevel samples, mm (0.1 keeps the chord error of the waviness below
-        0.01 mm for amplitudes ≤ 0.5 mm and wavelengths ≥ 2 mm).
+    bevel_step : float, optional
+        Spacing of bevel samples, mm. Default: the largest step whose chord error on the wavy
+        bevel stays below ``chord_tolerance`` (from the waviness' largest curvature; 1 mm for a
+        flat bevel).
+    chord_tolerance : float
+        Largest sag of a bevel chord below the wavy face, mm (for the default step).
     n_arc, n_fillet : int
         Samples on the bead arc and on each toe fillet.
 
@@ -580,22 +584,33 @@ def tjoint_sections(
     )
     # Bevel polyline with waviness (tapered to zero at the bead toe and at W so that the
     # feature points stay on the nominal bevel line).
+    seam = np.radians(phi) * spec.r  # ≈ arc length along the brace, mm
+    # waviness starts above the bead's toe fillet (the fillet meets the nominal bevel line)
+    lam_t = lam_b + np.linalg.norm(bead.tangent_b - b_r, axis=1) + 0.2
+
+    def wavy(ell, lb, lw, sm):
+        w = prep.waviness_amplitude * np.sin(
+            2 * np.pi * ell / prep.waviness_wavelength
+            + 2 * np.pi * sm / prep.waviness_seam_wavelength
+            + np.radians(prep.waviness_phase)
+        )
+        return w * _smoothstep((ell - lb) / 1.5) * _smoothstep((lw - ell) / 1.5)
+
     if n_bevel is None:
+        if bevel_step is None:
+            bevel_step = 1.0
+            if prep.waviness_amplitude > 0:
+                j = int(np.argmax(lam_w))
+                fine = np.arange(0.0, lam_w[j], 0.02)
+                y = wavy(fine, lam_t[j], lam_w[j], seam[j])
+                kmax = float(np.max(np.abs(np.diff(y, 2)))) / 0.02**2 if len(y) > 2 else 0.0
+                if kmax > 0:
+                    bevel_step = float(np.clip(np.sqrt(8 * chord_tolerance / kmax), 0.05, 1.0))
         n_bevel = int(np.ceil(float(np.max(lam_w)) / bevel_step)) + 1
     frac = np.linspace(0.0, 1.0, n_bevel)
     ell = lam_w[:, None] * frac[None, :]
-    seam = np.radians(phi) * spec.r  # ≈ arc length along the brace, mm
-    wav = prep.waviness_amplitude * np.sin(
-        2 * np.pi * ell / prep.waviness_wavelength
-        + 2 * np.pi * seam[:, None] / prep.waviness_seam_wavelength
-        + np.radians(prep.waviness_phase)
-    )
-    taper = _smoothstep((ell - lam_b[:, None]) / 1.5) * _smoothstep((lam_w[:, None] - ell) / 1.5)
-    bevel = (
-        o_f[:, None, :]
-        + ell[..., None] * d_g[:, None, :]
-        + (wav * taper)[..., None] * m_g[:, None, :]
-    )
+    wav = wavy(ell, lam_t[:, None], lam_w[:, None], seam[:, None])
+    bevel = o_f[:, None, :] + ell[..., None] * d_g[:, None, :] + wav[..., None] * m_g[:, None, :]
     # P5: the outer wall's tangent line at W ∩ leg ellipse.
     d3 = np.cross(fr.t, ncyl)
     d5 = np.stack([np.sum(d3 * fr.u, -1), np.sum(d3 * fr.n, -1)], axis=-1)

@@ -318,14 +318,25 @@ def render_profiles(
         # A's plane per (pose, surface): mean point and mean normal of its visible hits
         on = visible & mirror
         cell = pi * n_surf + surf
-        cnt = np.bincount(cell[on], minlength=P * n_surf)
-        psum = np.zeros((P * n_surf, 3))
-        nsum = np.zeros((P * n_surf, 3))
-        np.add.at(psum, cell[on], p_w[on])
-        np.add.at(nsum, cell[on], n_w[on])
+        nc = P * n_surf
+        cnt = np.bincount(cell[on], minlength=nc)
+        psum = np.stack([np.bincount(cell[on], p_w[on, k], minlength=nc) for k in range(3)], 1)
+        nsum = np.stack([np.bincount(cell[on], n_w[on, k], minlength=nc) for k in range(3)], 1)
         good_plane = cnt >= 5
         plane_pt = psum / np.maximum(cnt, 1)[:, None]
         plane_n = _unit(nsum)
+        # A's extent along the laser line (sensor x), to prune pairs that cannot reflect via A
+        xs = hits.sensor[pi, mi, 0]
+        order = np.lexsort((xs[on], cell[on]))
+        c_sorted = cell[on][order]
+        x_sorted = xs[on][order]
+        xmin = np.full(nc, np.inf)
+        xmax = np.full(nc, -np.inf)
+        if len(c_sorted):
+            firsts = np.flatnonzero(np.r_[True, c_sorted[1:] != c_sorted[:-1]])
+            lasts = np.r_[firsts[1:] - 1, len(c_sorted) - 1]
+            xmin[c_sorted[firsts]] = x_sorted[firsts]
+            xmax[c_sorted[lasts]] = x_sorted[lasts]
         # every (source point B, mirror surface A) pair of the same pose, A ≠ B's surface
         b_all = np.flatnonzero(src)
         a_ids = np.unique(surf[on])
@@ -336,10 +347,22 @@ def render_profiles(
         g_a = pairs_a[keep]
         g_pose = pi[g_b]
         if len(g_b):
+            ca = g_pose * n_surf + g_a
             pb = p_w[g_b]
-            q0 = plane_pt[g_pose * n_surf + g_a]
-            nq = plane_n[g_pose * n_surf + g_a]
+            q0 = plane_pt[ca]
+            nq = plane_n[ca]
             cam = cam_w[g_pose]
+            # geometric pre-check with A's mean plane: B in front of A, the camera in front of A,
+            # the reflection point inside A's extent along the line (±1 mm)
+            d_b = np.sum((pb - q0) * nq, axis=1)
+            d_c = np.sum((cam - q0) * nq, axis=1)
+            img = pb - 2.0 * d_b[:, None] * nq
+            s_q = d_c / np.maximum(d_c + d_b, 1e-9)
+            q_est = cam + s_q[:, None] * (img - cam)
+            qx = np.einsum("ni,ni->n", T[g_pose, :3, 0], q_est - T[g_pose, :3, 3])
+            pre = (d_b > 0.05) & (d_c > 0) & (qx >= xmin[ca] - 1.0) & (qx <= xmax[ca] + 1.0)
+            g_b, g_a, g_pose = g_b[pre], g_a[pre], g_pose[pre]
+            pb, q0, nq, cam = pb[pre], q0[pre], nq[pre], cam[pre]
             ok = np.ones(len(g_b), dtype=bool)
             for it in range(config.ghost_refine + 1):
                 img = pb - 2.0 * np.sum((pb - q0) * nq, axis=1, keepdims=True) * nq
@@ -381,7 +404,9 @@ def render_profiles(
                 )[:, 0]
                 cam_s = np.broadcast_to(spec.camera_center, img_s.shape)
                 xz_g = _triangulate(cam_s, img_s)
-                col = np.rint(spec.column_of(xz_g[:, 0], xz_g[:, 1])).astype(np.int64)
+                col = np.rint(
+                    np.nan_to_num(spec.column_of(xz_g[:, 0], xz_g[:, 1]), nan=-1.0)
+                ).astype(np.int64)
                 width = config.laser_line_width * config.ghost_peak_width * (1 + ayA)
                 add(pose_g, col, xz_g, gi, width, 1)
 
@@ -428,7 +453,9 @@ def render_profiles(
                     s_s = to_sensor(T[pose_b], s_pt[:, None])[:, 0]
                     cam_s = np.broadcast_to(spec.camera_center, s_s.shape)
                     xz_b = _triangulate(cam_s, s_s)
-                    col = np.rint(spec.column_of(xz_b[:, 0], xz_b[:, 1])).astype(np.int64)
+                    col = np.rint(
+                        np.nan_to_num(spec.column_of(xz_b[:, 0], xz_b[:, 1]), nan=-1.0)
+                    ).astype(np.int64)
                     add(pose_b, col, xz_b, ib, np.full(len(bi), config.laser_line_width), 2)
 
     pose_c = np.concatenate(cand_pose)

@@ -193,8 +193,8 @@ def build_tjoint_scene(
     seam_step: float = 1.5,
     wall_length: float = 150.0,
     leg_length: float = 260.0,
-    leg_step: float = 3.0,
-    bevel_step: float = 0.15,
+    leg_step: float | None = None,
+    bevel_step: float | None = None,
     materials: dict[str, Material] | None = None,
     info: dict | None = None,
 ) -> Scene:
@@ -213,10 +213,11 @@ def build_tjoint_scene(
         Length of brace outer wall above the bevel, mm.
     leg_length : float
         Extent of the leg surface from the section origin along u_c, mm.
-    leg_step : float
-        Largest spacing of leg samples across the seam, mm.
-    bevel_step : float
-        Spacing of bevel samples, mm.
+    leg_step : float, optional
+        Spacing of leg samples across the seam, mm (default: chord error ≤ 0.004 mm on the leg
+        ellipse, sqrt(8·0.004·R/c²), between 2 and 8 mm).
+    bevel_step : float, optional
+        Spacing of bevel samples, mm (default: adaptive to the waviness, chord error ≤ 0.004 mm).
     materials : dict, optional
         Material per surface name (defaults from :data:`DEFAULT_MATERIALS`).
     info : dict, optional
@@ -227,7 +228,7 @@ def build_tjoint_scene(
     Scene
     """
     phis = seam_phis(spec, phi_center, half_length, seam_step)
-    sec = tjoint_sections(spec, prep, phis, bevel_step=bevel_step)
+    sec = tjoint_sections(spec, prep, phis, bevel_step=bevel_step, n_arc=32)
     fr = sec.frame
     S = len(phis)
     mb = _MeshBuilder()
@@ -250,6 +251,9 @@ def build_tjoint_scene(
     mb.add_grid(bead3, 2, 0.5 * (ref3[:-1] + ref3[1:]), t_q)
     # leg: exact ellipse samples from under the brace root to leg_length
     s0 = sec.root[:, 0] - 2.0
+    if leg_step is None:
+        c2 = max(float(np.max(sec.c2)), 1e-6)
+        leg_step = float(np.clip(np.sqrt(8 * 0.004 * spec.R / c2), 2.0, 8.0))
     n_leg = int(np.ceil((leg_length - float(s0.min())) / leg_step)) + 1
     s = s0[:, None] + (leg_length - s0)[:, None] * np.linspace(0.0, 1.0, n_leg)[None, :]
     leg2 = np.stack([s, sec.leg_h(s)], axis=-1)

@@ -1,0 +1,151 @@
+"""Dataset generation: determinism (seed, workers, N), shards and resume, CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from weldgroove.cli import app
+from weldgroove.io.dataset import load_dataset
+from weldgroove.simulate.config import ConfigError, load_config
+from weldgroove.simulate.generate import GenerationError, generate_dataset
+
+SMALL = {"poses_per_scene": 4, "scenes_per_shard": 1}
+
+
+def _same(a, b):
+    for k in ("profiles", "ideal", "features", "features_derivative", "pose"):
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
+    for k in a.meta:
+        np.testing.assert_array_equal(a.meta[k], b.meta[k])
+
+
+@pytest.fixture(scope="module")
+def one_worker(tmp_path_factory):
+    cfg = load_config("train", overrides=SMALL)
+    p = tmp_path_factory.mktemp("g") / "w1.h5"
+    generate_dataset(cfg, p, 10, seed=4, workers=1)
+    return cfg, load_dataset(p)
+
+
+def test_schema_and_labels(one_worker):
+    _cfg, ds = one_worker
+    assert len(ds) == 10 and ds.profiles.shape == (10, 640, 2)
+    assert ds.features.shape == (10, 5, 2) and np.all(np.isfinite(ds.features))
+    for k in (
+        "phi_deg",
+        "psi_deg",
+        "section",
+        "joint_id",
+        "root_width",
+        "groove_angle",
+        "seed",
+        "backend",
+    ):
+        assert k in ds.meta and len(ds.meta[k]) == 10
+    assert ds.attrs["config"]["generator"]["poses_per_scene"] == 4
+    np.testing.assert_array_equal(ds.meta["joint_id"], [0, 0, 0, 0, 1, 1, 1, 1, 2, 2])
+    d = np.linalg.norm(ds.features_derivative - ds.features, axis=2)
+    assert np.nanmedian(d[:, [0, 4]]) < 0.2
+
+
+def test_same_data_for_two_workers_and_any_n(one_worker, tmp_path):
+    cfg, ds = one_worker
+    p2 = tmp_path / "w2.h5"
+    generate_dataset(cfg, p2, 10, seed=4, workers=2)
+    _same(ds, load_dataset(p2))
+    p3 = tmp_path / "n6.h5"
+    generate_dataset(cfg, p3, 6, seed=4, workers=1)
+    _same(load_dataset(ds.path, np.arange(6)), load_dataset(p3))
+    p4 = tmp_path / "s5.h5"
+    generate_dataset(cfg, p4, 6, seed=5, workers=1)
+    assert not np.array_equal(load_dataset(p4).features, load_dataset(p3).features)
+
+
+def test_resume_after_interruption(one_worker, tmp_path):
+    cfg, ds = one_worker
+    out = tmp_path / "r.h5"
+    calls = []
+
+    def stop_after_one(done, total):
+        calls.append(done)
+        if done > 0:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        generate_dataset(cfg, out, 10, seed=4, progress=stop_after_one)
+    parts = sorted((tmp_path / "r.h5.parts").glob("part-*.h5"))
+    assert len(parts) == 1 and not out.exists()
+    first = parts[0].stat().st_mtime_ns
+    seen = []
+    generate_dataset(cfg, out, 10, seed=4, progress=lambda d, t: seen.append(d), keep_parts=True)
+    assert seen[0] == 4  # the finished shard was reused, not redone
+    assert (tmp_path / "r.h5.parts" / "part-00000.h5").stat().st_mtime_ns == first
+    _same(ds, load_dataset(out))
+    # shards of another run are not mixed in
+    with pytest.raises(GenerationError, match="different run"):
+        generate_dataset(cfg, tmp_path / "r.h5", 10, seed=9, overwrite=True)
+
+
+def test_config_errors_name_the_key(tmp_path):
+    with pytest.raises(ConfigError, match="unknown distribution"):
+        load_config("nope")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("tjoint:\n  beta: [0.9, 0.3]\n")
+    with pytest.raises(ConfigError, match="tjoint.beta"):
+        load_config("train", bad)
+    with pytest.raises(ConfigError, match="unknown preset"):
+        load_config("train", preset="shiny")
+
+
+def test_cli_simulate_info_show(tmp_path):
+    r = CliRunner()
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("poses_per_scene: 3\n")
+    out = tmp_path / "v.h5"
+    res = r.invoke(
+        app,
+        ["simulate", "--groove", "vgroove", "--n", "5", "--out", str(out), "--config", str(cfg)],
+    )
+    assert res.exit_code == 0, res.output
+    res = r.invoke(app, ["info", str(out)])
+    assert res.exit_code == 0 and "5 profiles" in res.output
+    fig = tmp_path / "f.png"
+    res = r.invoke(app, ["show", str(out), "--index", "4", "--out", str(fig)])
+    assert res.exit_code == 0 and fig.stat().st_size > 10_000
+    for args in (
+        ["show", str(out), "--index", "9", "--out", str(fig)],
+        ["info", str(tmp_path / "missing.h5")],
+        ["simulate", "--n", "5", "--out", str(out)],  # exists
+        ["simulate", "--n", "5", "--out", str(tmp_path / "y.h5"), "--distribution", "nope"],
+        ["simulate", "--n", "5", "--out", str(tmp_path / "y.h5"), "--scan", "sector"],
+    ):
+        res = r.invoke(app, args)
+        assert res.exit_code == 2, (args, res.output)
+
+
+def test_cli_scan_plan(tmp_path):
+    r = CliRunner()
+    out = tmp_path / "j.h5"
+    res = r.invoke(
+        app,
+        [
+            "simulate",
+            "--scan",
+            "sector",
+            "--phi-start",
+            "0",
+            "--phi-end",
+            "30",
+            "--n",
+            "12",
+            "--out",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    ds = load_dataset(out)
+    np.testing.assert_allclose(ds.meta["phi_deg"], np.linspace(0, 30, 12))
+    assert len(np.unique(ds.meta["joint_id"])) == 1
+    np.testing.assert_array_equal(ds.meta["section"], (np.linspace(0, 30, 12) >= 30).astype(int))
