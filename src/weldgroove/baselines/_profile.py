@@ -13,6 +13,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from ..features import GrooveFeatures, Status, failed
 
@@ -106,23 +108,47 @@ def stage(timings: dict[str, float], name: str) -> Iterator[None]:
         timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
 
 
-def split_runs(points: np.ndarray, gap: float) -> np.ndarray:
-    """Run label of each point: consecutive points share a run when they are at most ``gap`` (mm)
-    apart (reference §3.2, step 3).
+def contiguous_groups(points: np.ndarray, gap: float, reach: int = 1) -> np.ndarray:
+    """Group label of each point: points at most ``gap`` mm apart and at most ``reach`` positions
+    apart in profile order are linked, and a group is a connected set of links.
+
+    With ``reach = 1`` these are the runs of the reference (§3.2, step 3: consecutive points at
+    most g_gap apart). A larger reach keeps a surface together when another surface's points are
+    interleaved with it column by column (a reflection that the scanner picks in every other
+    column), or when single columns drop out.
 
     Parameters
     ----------
     points : ndarray, shape (n, 2)
         Points in column order, mm.
     gap : float
-        Contiguity gap g_gap, mm.
+        g_gap, mm.
+    reach : int
+        Largest position difference of a link.
 
     Returns
     -------
     ndarray of int, shape (n,)
-        Run labels 0, 1, … in profile order.
+        Group labels 0, 1, … numbered in order of each group's first point.
     """
-    if len(points) == 0:
+    n = len(points)
+    if n == 0:
         return np.zeros(0, dtype=int)
-    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    return np.concatenate([[0], np.cumsum(step > gap)])
+    rows, cols = [], []
+    for o in range(1, max(1, reach) + 1):
+        if o >= n:
+            break
+        d = np.linalg.norm(points[o:] - points[:-o], axis=1)
+        k = np.flatnonzero(d <= gap)
+        rows.append(k)
+        cols.append(k + o)
+    rows_a = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+    cols_a = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
+    graph = coo_matrix((np.ones(len(rows_a)), (rows_a, cols_a)), shape=(n, n))
+    _, lab = connected_components(graph, directed=False)
+    # renumber in order of first appearance
+    _, first = np.unique(lab, return_index=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return rank[lab]

@@ -37,7 +37,13 @@ from ..fit import (
 )
 from ..grooves import GrooveType, get_groove
 from ..sensor import ScannerSpec
-from ._profile import ValidPoints, invalid_result, split_runs, stage, validate_profile
+from ._profile import (
+    ValidPoints,
+    contiguous_groups,
+    invalid_result,
+    stage,
+    validate_profile,
+)
 from .segments import Segment, make_segment, merge_segments, ransac_segments
 
 REFERENCE_SPACING = ScannerSpec().point_spacing()
@@ -130,6 +136,9 @@ class RansacParams:
         fit is clearly better (rms below ``curve_gain`` × the line's).
     curve_gain : float
         See ``curve_rms``.
+    leg_radius_min, bead_radius_min : float
+        Smallest radius a circle model of the leg (a chord cylinder) or of a convex root bead may
+        have, mm; a tighter circle is a fit to a corner, not to the surface.
     n_profile_min : int
         Fewer valid points than this gives ``too_few_points``.
     rms_ok_max : float
@@ -174,6 +183,8 @@ class RansacParams:
     w_join: float = 15.0
     curve_rms: float = 0.03
     curve_gain: float = 0.7
+    leg_radius_min: float = 50.0
+    bead_radius_min: float = 1.0
     n_profile_min: int = 30
     rms_ok_max: float = 0.1
     noise_frac_max: float = 0.3
@@ -256,11 +267,13 @@ class RansacResult:
 
 
 def detached_clusters(points: np.ndarray, params: RansacParams) -> np.ndarray:
-    """Positions of points in small runs detached from their neighbours (reference §3.3).
+    """Positions of points in small groups detached from their neighbours (reference §3.3).
 
-    A run (consecutive points at most ``g_gap`` apart) with fewer than ``n_cluster_min`` points is
-    removed when its mean distance to the TLS line through the nearest ``n_cluster_min`` points of
-    the closest large run on each side exceeds ``tau_detach``.
+    Groups are :func:`~weldgroove.baselines._profile.contiguous_groups` (points at most ``g_gap``
+    apart and at most ``index_gap`` positions apart). A group with fewer than ``n_cluster_min``
+    points is removed when its mean distance to the TLS line through the nearest
+    ``n_cluster_min`` points of the large groups just before and just after it in profile order
+    exceeds ``tau_detach``.
 
     Parameters
     ----------
@@ -273,35 +286,37 @@ def detached_clusters(points: np.ndarray, params: RansacParams) -> np.ndarray:
     ndarray of int
         Positions (into ``points``) of the removed points, increasing.
     """
-    runs = split_runs(points, params.g_gap)
-    n_runs = int(runs[-1]) + 1 if len(runs) else 0
-    if n_runs < 2:
+    groups = contiguous_groups(points, params.g_gap, params.index_gap)
+    n_groups = int(groups.max()) + 1 if len(groups) else 0
+    if n_groups < 2:
         return np.zeros(0, dtype=int)
-    size = np.bincount(runs, minlength=n_runs)
-    start = np.concatenate([[0], np.cumsum(size)[:-1]])
-    large = np.flatnonzero(size >= params.n_cluster_min)
-    removed: list[np.ndarray] = []
+    size = np.bincount(groups, minlength=n_groups)
+    in_large = size[groups] >= params.n_cluster_min
+    large_pos = np.flatnonzero(in_large)
     k = params.n_cluster_min
-    for r in np.flatnonzero(size < params.n_cluster_min):
-        left = large[large < r]
-        right = large[large > r]
+    removed: list[np.ndarray] = []
+    for g in np.flatnonzero(size < params.n_cluster_min):
+        own_pos = np.flatnonzero(groups == g)
         ref = []
-        if len(left):
-            s0, n0 = start[left[-1]], size[left[-1]]
-            ref.append(points[s0 + n0 - min(k, n0) : s0 + n0])
-        if len(right):
-            s0, n0 = start[right[0]], size[right[0]]
-            ref.append(points[s0 : s0 + min(k, n0)])
+        before = large_pos[large_pos < own_pos[0]]
+        if len(before):
+            lg = groups[before[-1]]
+            cand = before[groups[before] == lg]
+            ref.append(points[cand[-k:]])
+        after = large_pos[large_pos > own_pos[-1]]
+        if len(after):
+            rg = groups[after[0]]
+            cand = after[groups[after] == rg]
+            ref.append(points[cand[:k]])
         if not ref:
             continue
         ref_pts = np.vstack(ref)
         if len(ref_pts) < 3:
             continue
         line = fit_line(ref_pts)
-        own = points[start[r] : start[r] + size[r]]
-        if float(line.distance(own).mean()) > params.tau_detach:
-            removed.append(np.arange(start[r], start[r] + size[r]))
-    return np.concatenate(removed) if removed else np.zeros(0, dtype=int)
+        if float(line.distance(points[own_pos]).mean()) > params.tau_detach:
+            removed.append(own_pos)
+    return np.sort(np.concatenate(removed)) if removed else np.zeros(0, dtype=int)
 
 
 def hidden_depth(
@@ -592,13 +607,13 @@ def _robust_line(p: np.ndarray, params: RansacParams) -> Line | None:
 def correct_corner(
     points: np.ndarray,
     c0: np.ndarray,
-    line_a: Line,
-    line_b: Line,
+    line_a: Line | Circle,
+    line_b: Line | Circle,
     window_a: float,
     window_b: float,
     params: RansacParams,
     max_offset: float | None = None,
-) -> tuple[np.ndarray, Line, Line, int, bool]:
+) -> tuple[np.ndarray, Line | Circle, Line | Circle, int, bool]:
     """Iterative least-squares refinement of one corner between sides A and B (reference §3.6).
 
     Side A holds the points before the corner in profile order, side B those after it; the point
@@ -606,7 +621,8 @@ def correct_corner(
     points at a distance from the corner in [g_c, window] (the guard band excludes rounded edges,
     the window keeps the fit local, so a curved side contributes its tangent), with one robust
     refit; the corner moves to the intersection (or, for nearly collinear sides, the projection
-    onto A) until it moves less than ``eps_cc``.
+    onto A) until it moves less than ``eps_cc``. A side given as a :class:`~weldgroove.fit.Circle`
+    (a curved root bead fitted as a whole) is held fixed and only the other side is refitted.
 
     Parameters
     ----------
@@ -614,8 +630,8 @@ def correct_corner(
         Usable profile points in profile order, mm.
     c0 : ndarray, shape (2,)
         Initial corner, mm.
-    line_a, line_b : Line
-        Current side lines (decide the side of the nearest point).
+    line_a, line_b : Line or Circle
+        Current side models (decide the side of the nearest point); a circle is held fixed.
     window_a, window_b : float
         Fit windows W_c of the two sides, mm.
     params : RansacParams
@@ -626,7 +642,7 @@ def correct_corner(
     Returns
     -------
     corner : ndarray, shape (2,)
-    line_a, line_b : Line
+    line_a, line_b : Line or Circle
         The local side fits.
     iterations : int
     ok : bool
@@ -646,11 +662,14 @@ def correct_corner(
             sel_a &= line_a.distance(points[:split]) <= max_offset
             sel_b &= line_b.distance(points[split:]) <= max_offset
         pa, pb = points[:split][sel_a], points[split:][sel_b]
-        la, lb = _robust_line(pa, params), _robust_line(pb, params)
+        la = line_a if isinstance(line_a, Circle) else _robust_line(pa, params)
+        lb = line_b if isinstance(line_b, Circle) else _robust_line(pb, params)
         if la is None or lb is None:
             return np.asarray(c0, float), line_a, line_b, it, False
-        c_new = intersect_lines(la, lb, sin_min)
+        c_new = _intersect(la, lb, c, sin_min)
         if c_new is None:
+            if not isinstance(la, Line):
+                return np.asarray(c0, float), line_a, line_b, it, False
             c_new = la.project(c)
         line_a, line_b = la, lb
         moved = float(np.linalg.norm(c_new - c))
@@ -701,26 +720,43 @@ Model = Line | Circle
 
 
 def _intersect(a: Model, b: Model, near: np.ndarray, sin_min: float) -> np.ndarray | None:
+    """Corner of two side models nearest to ``near``.
+
+    Line ∩ line; line ∩ circle (the root nearest ``near``; where the line misses the circle, the
+    circle's tangent at the point nearest ``near`` stands in for it); of two circles the one with
+    the larger radius is replaced by its tangent there.
+    """
+    if isinstance(a, Circle) and isinstance(b, Circle):
+        if a.r >= b.r:
+            a = _tangent(a, near)
+        else:
+            b = _tangent(b, near)
     if isinstance(a, Line) and isinstance(b, Line):
         return intersect_lines(a, b, sin_min)
-    if isinstance(a, Line):
-        return intersect_line_circle(a, b, near)
-    if isinstance(b, Line):
-        return intersect_line_circle(b, a, near)
-    return None
+    line, circ = (a, b) if isinstance(a, Line) else (b, a)
+    c = intersect_line_circle(line, circ, near)
+    if c is None:
+        c = intersect_lines(line, _tangent(circ, near), sin_min)
+    return c
 
 
-def _fit_side(p: np.ndarray, curved_ok: bool, params: RansacParams) -> Model | None:
-    """TLS line, or a circle when ``curved_ok`` and the points bend clearly (§3.5, option 3)."""
+def _fit_side(p: np.ndarray, min_radius: float | None, params: RansacParams) -> Model | None:
+    """Trimmed TLS line, or a trimmed circle of radius ≥ ``min_radius`` (mm; None: lines only)
+    when the points bend clearly (§3.5, option 3; the T-joint leg and a convex root bead).
+    Trimming drops points beyond max(cc_k·rms, cc_floor) of the first fit (toe roundings,
+    leftover noise) and refits."""
     if len(p) < 2:
         return None
-    line = fit_line(p)
-    if curved_ok and len(p) >= 10 and line.rms > params.curve_rms:
+    line = _robust_line(p, params)
+    if min_radius is not None and len(p) >= 10 and line.rms > params.curve_rms:
         try:
             circ = fit_circle(p)
+            keep = circ.distance(p) <= max(params.cc_k * circ.rms, params.cc_floor)
+            if 10 <= keep.sum() < len(p):
+                circ = fit_circle(p[keep])
         except ValueError:
             return line
-        if circ.rms < params.curve_gain * line.rms:
+        if circ.r >= min_radius and circ.rms < params.curve_gain * line.rms:
             return circ
     return line
 
@@ -1026,9 +1062,14 @@ class _Refiner:
         models: dict[str, Model | None] = {}
         for slot in self.names:
             mem = self._members(slot)
-            curved = slot == "leg"
-            models[slot] = _fit_side(self.pts[mem], curved, self.p) if len(mem) >= 2 else None
+            models[slot] = (
+                _fit_side(self.pts[mem], self._min_radius(slot), self.p) if len(mem) >= 2 else None
+            )
         return models
+
+    def _min_radius(self, slot: str) -> float | None:
+        """Smallest admissible circle radius of a slot's model (mm), None for straight slots."""
+        return {"leg": self.p.leg_radius_min, "bead": self.p.bead_radius_min}.get(slot)
 
     # corners ------------------------------------------------------------------------------
     def _x(self, a: Model | None, b: Model | None, near: np.ndarray) -> np.ndarray:
@@ -1042,8 +1083,9 @@ class _Refiner:
     ) -> tuple[np.ndarray, bool]:
         if not np.isfinite(c0).all() or a is None or b is None:
             return c0, False
-        la = a if isinstance(a, Line) else _tangent(a, c0)
-        lb = b if isinstance(b, Line) else _tangent(b, c0)
+        # A curved leg contributes its local tangent; a curved bead stays a circle.
+        la = _tangent(a, c0) if isinstance(a, Circle) and a is not self._bead_model else a
+        lb = _tangent(b, c0) if isinstance(b, Circle) and b is not self._bead_model else b
         c, _, _, _, ok = correct_corner(
             self.pts[self.usable_now], c0, la, lb, wa, wb, self.p, max_offset=self.p.tau_out
         )
@@ -1096,10 +1138,12 @@ class _Refiner:
             )
         mods = models
         bead = mods.get("bead")
+        self._bead_model = bead
         # initial corners
         if bead is not None:
-            p2 = self._x(mods[side_l], bead, centre)
-            p4 = self._x(bead, mods[side_r], centre)
+            # near the inner ends of the sides: picks the right root of a line ∩ circle
+            p2 = self._x(mods[side_l], bead, self.pts[self._inner_a])
+            p4 = self._x(bead, mods[side_r], self.pts[self._inner_b])
         else:
             p2, p4 = self._root_corners(mods, side_l, side_r, centre)
         p1 = self._x(mods[outer_l], mods[side_l], p2 if np.isfinite(p2).all() else centre)
@@ -1289,7 +1333,7 @@ class _Refiner:
                 continue
             sel = self.usable_now & (a == k) & far
             if sel.sum() >= (self.p.n_min_root if slot == "bead" else 3):
-                m = _fit_side(self.pts[sel], slot == "leg", self.p)
+                m = _fit_side(self.pts[sel], self._min_radius(slot), self.p)
                 if m is not None:
                     new[slot] = m
         return new
