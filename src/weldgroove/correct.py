@@ -29,6 +29,7 @@ tested against.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -108,6 +109,10 @@ class CorrectionParams:
         Guard: largest accepted movement of any corner from its initial estimate.
     snap_mm : float
         Guard: largest accepted distance of a corrected corner from the nearest valid point.
+    coverage_gap_mm : float
+        Coverage counts the steps between consecutive fitted points up to
+        max(3 × median point spacing, this): a dropout leaves a gap, a surface seen at a grazing
+        angle (sparser points) does not.
     """
 
     max_iter: int = 10
@@ -129,6 +134,7 @@ class CorrectionParams:
     noise_k: float = 5.0
     max_shift_mm: float = 3.0
     snap_mm: float = 2.0
+    coverage_gap_mm: float = 1.0
 
     def __post_init__(self) -> None:
         if self.max_iter < 1:
@@ -161,6 +167,9 @@ class CorrectionParams:
             raise ValueError(f"CorrectionParams.min_sin must be in [0, 1), got {self.min_sin}")
 
     def _array(self) -> np.ndarray:
+        return _param_array(self)
+
+    def _build_array(self) -> np.ndarray:
         return np.array(
             [
                 self.max_iter,
@@ -182,9 +191,17 @@ class CorrectionParams:
                 self.noise_k,
                 self.max_shift_mm,
                 self.snap_mm,
+                self.coverage_gap_mm,
             ],
             dtype=np.float64,
         )
+
+
+@functools.lru_cache(maxsize=64)
+def _param_array(params: CorrectionParams) -> np.ndarray:
+    a = params._build_array()
+    a.flags.writeable = False
+    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,7 +229,8 @@ class CorrectionResult:
     coverage : dict of str to float
         Share of each segment that has fitted points, in [0, 1]: gap-free length of the fitted
         points over the segment's length between its corners less the guard bands (outer segments:
-        over ``outer_span_mm``).
+        over ``outer_span_mm``); gaps longer than max(3 × point spacing, ``coverage_gap_mm``) do
+        not count.
     initial : ndarray, shape (K, 2)
         The estimate the correction started from.
     corrected : ndarray of bool, shape (K,)
@@ -231,6 +249,8 @@ class CorrectionResult:
         c, d), 1 = circle (centre a, b; radius c), −1 = none.
     apex : bool
         The bead had too few points and P2 = P3 = P4 were put at the intersection of the sides.
+    last_move_mm : float
+        Largest corner movement in the last round (below ``tol_mm`` when converged).
     """
 
     points: np.ndarray
@@ -250,6 +270,7 @@ class CorrectionResult:
     labels: np.ndarray | None = None
     models: np.ndarray | None = None
     apex: bool = False
+    last_move_mm: float = float("nan")
 
     @property
     def shift_mm(self) -> np.ndarray:
@@ -271,6 +292,7 @@ class _Tables:
     bead: int
 
 
+@functools.cache
 def _tables(groove: GrooveType) -> _Tables:
     i = np.int64
     if groove.name == "tjoint":
@@ -676,9 +698,12 @@ def _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm):
 
 @njit(cache=True)
 def _fit_segments(
-    x, z, n, cur, seg_lo, seg_hi, seg_curve, prm, models, line_models, rms, cnts, used
+    x, z, n, cur, seg_lo, seg_hi, seg_curve, prm, models, line_models, rms, cnts, used, lock
 ):
-    """Assign points to segments by the current corners and fit each one robustly."""
+    """Assign points to segments by the current corners and fit each one robustly.
+
+    ``lock[s]`` = 0 / 1 forces a line / circle on a curved segment (−1: choose by the residuals),
+    which stops limit cycles where a segment flips between the two models."""
     window = prm[4]
     min_pts = int(prm[6])
     trim_k = prm[7]
@@ -735,10 +760,16 @@ def _fit_segments(
         rms[s] = lrms
         cnts[s] = lcnt
         chosen_circle = False
-        if auto_curve and seg_curve[s] == 1 and c >= max(min_pts, 6) and lrms > min_curve_rms:
+        want = auto_curve and seg_curve[s] == 1 and c >= max(min_pts, 6)
+        if want and lock[s] == -1:
+            want = lrms > min_curve_rms
+        elif lock[s] == 0:
+            want = False
+        if want:
             keep2[:c] = keep[:c]
             okc, cx, cz, rad, crms, ccnt = _robust_circle(bx, bz, c, keep2, trim_k, floor)
-            if okc and ccnt >= min_pts and rmin <= rad <= rmax and crms < gain * lrms:
+            better = crms < gain * lrms or lock[s] == 1
+            if okc and ccnt >= min_pts and rmin <= rad <= rmax and better:
                 models[s, 0] = 1.0
                 models[s, 1] = cx
                 models[s, 2] = cz
@@ -891,10 +922,30 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
     converged = False
     apex = False
     it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
+    delta = np.inf
+    lock = np.full(S, -1, np.int64)
+    for it in range(1, max_iter + 1):
         _fit_segments(
-            x, z, n, cur, seg_lo, seg_hi, seg_curve, prm, models, line_models, rms, cnts, used
+            x,
+            z,
+            n,
+            cur,
+            seg_lo,
+            seg_hi,
+            seg_curve,
+            prm,
+            models,
+            line_models,
+            rms,
+            cnts,
+            used,
+            lock,
         )
+        if it == 3:
+            # From here on each curved segment keeps the model it has now (no line/circle flips).
+            for s in range(S):
+                if seg_curve[s] == 1 and models[s, 0] >= 0.0:
+                    lock[s] = int(models[s, 0])
         apex = _corners(
             x,
             z,
@@ -1021,7 +1072,7 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
         steps[nst] = math.hypot(x[i + 1] - x[i], z[i + 1] - z[i])
         nst += 1
     spacing = np.median(steps[:nst]) if nst > 0 else 0.0
-    max_gap = 3.0 * spacing
+    max_gap = max(3.0 * spacing, prm[19])
     covered = np.zeros(S)
     prev = np.full(S, -1, np.int64)
     for i in range(n):
@@ -1029,7 +1080,7 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
         if s < 0:
             continue
         j = prev[s]
-        if j >= 0 and i - j <= 3:
+        if j >= 0:
             st = math.hypot(x[i] - x[j], z[i] - z[j])
             if st <= max_gap:
                 covered[s] += st
@@ -1047,6 +1098,7 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
         else:
             cov[s] = min(1.0, covered[s] / span)
     return (
+        delta,
         cur,
         corrected,
         csin,
@@ -1121,6 +1173,80 @@ def smooth_share(profile: np.ndarray, tol_mm: float = 0.3) -> float:
     v = p[np.isfinite(p).all(axis=1)]
     return float(
         _smooth_share(np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), tol_mm)
+    )
+
+
+@njit(cache=True)
+def _correct_profile(p, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bead, prm, min_valid):
+    """Compact the valid rows of ``p`` (M, 2), run the kernel, expand the per-point outputs."""
+    m = p.shape[0]
+    x = np.empty(m)
+    z = np.empty(m)
+    where = np.empty(m, np.int64)
+    n = 0
+    for i in range(m):
+        if math.isfinite(p[i, 0]) and math.isfinite(p[i, 1]):
+            x[n] = p[i, 0]
+            z[n] = p[i, 1]
+            where[n] = i
+            n += 1
+    if n < min_valid:
+        return (
+            False,
+            n,
+            (
+                np.inf,
+                init.copy(),
+                np.zeros(init.shape[0], np.bool_),
+                np.full(init.shape[0], np.nan),
+                np.full((seg_lo.shape[0], 5), -1.0),
+                np.full(seg_lo.shape[0], np.nan),
+                np.zeros(seg_lo.shape[0], np.int64),
+                np.full(m, -1, np.int64),
+                np.full(m, -1, np.int64),
+                np.zeros(m, np.bool_),
+                np.zeros(seg_lo.shape[0]),
+                np.nan,
+                0,
+                False,
+                7,
+                False,
+            ),
+        )
+    out = _correct_kernel(
+        x[:n], z[:n], init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bead, prm
+    )
+    labels = np.full(m, -1, np.int64)
+    noise = np.zeros(m, np.bool_)
+    used = np.full(m, -1, np.int64)
+    lab_v = out[8]
+    noi_v = out[9]
+    use_v = out[7]
+    for j in range(n):
+        labels[where[j]] = lab_v[j]
+        noise[where[j]] = noi_v[j]
+        used[where[j]] = use_v[j]
+    return (
+        True,
+        n,
+        (
+            out[0],
+            out[1],
+            out[2],
+            out[3],
+            out[4],
+            out[5],
+            out[6],
+            used,
+            labels,
+            noise,
+            out[10],
+            out[11],
+            out[12],
+            out[13],
+            out[14],
+            out[15],
+        ),
     )
 
 
@@ -1217,34 +1343,10 @@ def correct_corners(
         )
     if not np.isfinite(init).all():
         return _empty_result(p, init, groove, 6)
-    valid = np.isfinite(p).all(axis=1)
-    n_valid = int(valid.sum())
-    if n_valid < params.min_segment_points * len(groove.segment_names):
-        return _empty_result(p, init, groove, 7)
-    xz = p[valid]
-    x = np.ascontiguousarray(xz[:, 0])
-    z = np.ascontiguousarray(xz[:, 1])
     t = _tables(groove)
-    (
-        pts,
-        corrected,
-        csin,
-        models,
-        rms,
-        cnts,
-        _used,
-        labels_v,
-        noise_v,
-        cov,
-        rms_all,
-        it,
-        converged,
-        reason,
-        apex,
-    ) = _correct_kernel(
-        x,
-        z,
-        np.ascontiguousarray(init),
+    enough, _n_valid, out = _correct_profile(
+        p if p.flags.c_contiguous else np.ascontiguousarray(p),
+        init if init.flags.c_contiguous else np.ascontiguousarray(init),
         t.seg_lo,
         t.seg_hi,
         t.seg_curve,
@@ -1252,12 +1354,29 @@ def correct_corners(
         t.corner_b,
         t.bead,
         params._array(),
+        params.min_segment_points * len(groove.segment_names),
     )
+    if not enough:
+        return _empty_result(p, init, groove, 7)
+    (
+        last_move,
+        pts,
+        corrected,
+        csin,
+        models,
+        rms,
+        cnts,
+        _used,
+        labels,
+        noise,
+        cov,
+        rms_all,
+        it,
+        converged,
+        reason,
+        apex,
+    ) = out
     segs = groove.segment_names
-    noise = np.zeros(len(p), bool)
-    noise[valid] = noise_v
-    labels = np.full(len(p), -1, np.int64)
-    labels[valid] = labels_v
     rejected = reason != 0
     return CorrectionResult(
         points=init.copy() if rejected else pts,
@@ -1277,6 +1396,7 @@ def correct_corners(
         labels=labels,
         models=models,
         apex=bool(apex),
+        last_move_mm=float(last_move),
     )
 
 

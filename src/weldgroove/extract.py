@@ -11,16 +11,16 @@ Per profile: validate and sanitise the input (:func:`prepare_profile`), run the 
 (:func:`decide_status`). The extractor holds no per-profile state, so one instance may serve several
 threads (onnxruntime sessions are thread-safe for ``run``).
 
-Statuses (DESIGN.md), decided in this order:
+Statuses (DESIGN.md):
 
 ``invalid_input``
     Not an (M, 2) array of real numbers (wrong shape, non-numeric dtype, not array-like).
 ``too_few_points``
     Fewer than ``min_valid_points`` valid points (all NaN, one point, a dropout).
 ``no_groove``
-    The valid points lie on one line or one circle (flat plate, a lone leg surface), the groove's
-    sides have no points (the profile misses the groove), or the corrected groove is shallower than
-    ``min_depth_mm``.
+    (Replaces any other non-``ok`` verdict.) The valid points lie on one line or one circle (flat plate, a lone leg surface), the segments
+    inside the groove (bevels, bead) have no points (the profile misses the groove), or the corrected
+    groove is shallower than ``min_depth_mm``.
 ``correction_rejected``
     The correction's guard tripped (a corner ran off, order broken, corner far from the data); the
     CNN's estimate is returned.
@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 
 from .correct import CorrectionParams, CorrectionResult, correct_corners, smooth_share, warmup
 from .features import GrooveFeatures, Status, failed
@@ -86,8 +87,8 @@ class ExtractorParams:
         ``no_groove`` when at least ``flat_share`` of the valid points lie within ``flat_tol_mm`` of
         one line or one circle.
     min_side_coverage : float
-        ``no_groove`` when every groove side (T-joint: the bevel; V-groove: both bevels) has less
-        coverage than this.
+        ``no_groove`` when every segment inside the groove (T-joint: bevel, bead; V-groove: both
+        bevels and the bead) has less coverage than this.
     min_depth_mm : float
         ``no_groove`` when P3 lies closer than this to the line P1–P5.
     min_coverage : float
@@ -103,6 +104,9 @@ class ExtractorParams:
         (one of the two is off); farther than ``correction.max_shift_mm`` is rejected.
     agree_mm : float
         ``cnn-only``: the CNN's points must lie within this of the corrected ones for ``ok``.
+    max_last_move_mm : float
+        A correction that hit its iteration cap is still ``ok`` if its last round moved no corner
+        more than this (a limit cycle between two point assignments, well inside the accuracy).
     """
 
     correction: CorrectionParams = field(default_factory=CorrectionParams)
@@ -118,6 +122,7 @@ class ExtractorParams:
     max_noise_share: float = 0.3
     max_ok_shift_mm: float = 2.0
     agree_mm: float = 0.75
+    max_last_move_mm: float = 0.1
 
     def __post_init__(self) -> None:
         if self.min_valid_points < 3:
@@ -178,18 +183,36 @@ def prepare_profile(
         return None, n_rows, 0, f"profile dtype must be integer or float, got {arr.dtype}"
     if arr.ndim != 2 or arr.shape[1] != 2:
         return None, n_rows, 0, f"profile must have shape (M, 2), got {arr.shape}"
-    p = np.array(arr, dtype=np.float64)
-    with np.errstate(invalid="ignore"):
-        bad = ~(np.abs(p) <= max_abs_mm).all(axis=1)
-    p[bad] = np.nan
-    if mirror:
-        p = p[::-1].copy()
-        p[:, 0] = -p[:, 0]
-    return p, n_rows, int(n_rows - bad.sum()), ""
+    src = arr if arr.dtype == np.float64 else arr.astype(np.float64)
+    p, n_valid = _sanitise(src, float(max_abs_mm), bool(mirror))
+    return p, n_rows, int(n_valid), ""
+
+
+@njit(cache=True)
+def _sanitise(src, max_abs, mirror):
+    """Copy (M, 2) to float64 with invalid rows NaN (non-finite or beyond ±max_abs); mirrored."""
+    m = src.shape[0]
+    p = np.empty((m, 2))
+    n_valid = 0
+    for i in range(m):
+        j = m - 1 - i if mirror else i
+        a = src[j, 0]
+        b = src[j, 1]
+        if abs(a) <= max_abs and abs(b) <= max_abs:  # False for NaN and ±Inf
+            p[i, 0] = -a if mirror else a
+            p[i, 1] = b
+            n_valid += 1
+        else:
+            p[i, 0] = np.nan
+            p[i, 1] = np.nan
+    return p, n_valid
 
 
 def _inner_segments(groove: GrooveType) -> tuple[str, ...]:
-    return ("bevel",) if groove.name == "tjoint" else ("left_bevel", "right_bevel")
+    """The segments inside the groove: without points on any of them, no groove is in view."""
+    if groove.name == "tjoint":
+        return ("bevel", "bead")
+    return ("left_bevel", "bead", "right_bevel")
 
 
 def decide_status(
@@ -279,8 +302,11 @@ def decide_status(
             return Status.LOW_CONFIDENCE, (
                 f"correction moved {names[k]} by {shift[k]:.2f} mm (> {params.max_ok_shift_mm} mm)"
             )
-    if not corr.converged:
-        return Status.LOW_CONFIDENCE, f"correction did not converge in {corr.iterations} rounds"
+    if not corr.converged and not (corr.last_move_mm <= params.max_last_move_mm):
+        return Status.LOW_CONFIDENCE, (
+            f"correction did not settle in {corr.iterations} rounds (last move "
+            f"{corr.last_move_mm:.3f} mm)"
+        )
     return Status.OK, ""
 
 
@@ -410,17 +436,6 @@ class FeatureExtractor:
                     t0,
                 )
                 continue
-            share = smooth_share(p, prm.flat_tol_mm)
-            if share >= prm.flat_share:
-                out[i] = self._fail(
-                    Status.NO_GROOVE,
-                    k,
-                    m,
-                    f"{share:.0%} of the points lie within {prm.flat_tol_mm} mm of one line or "
-                    "circle: no groove in view",
-                    t0,
-                )
-                continue
             ready.setdefault(len(p), []).append((i, p, n_valid, (time.perf_counter() - t0) * 1e3))
         for group in ready.values():
             stack = np.stack([g[1] for g in group])
@@ -447,6 +462,17 @@ class FeatureExtractor:
             status, self.groove.name, k, m, self.method, msg, {"prepare": ms, "total": ms}
         )
 
+    def _flat(self, p: np.ndarray) -> str:
+        """Why the profile is a lone line or circle (flat plate, only the leg), or ''."""
+        prm = self.params
+        share = smooth_share(p, prm.flat_tol_mm)
+        if share >= prm.flat_share:
+            return (
+                f"{share:.0%} of the points lie within {prm.flat_tol_mm} mm of one line or "
+                "circle: no groove in view"
+            )
+        return ""
+
     def _finish(
         self, p: np.ndarray, init: np.ndarray, n_valid: int, prep_ms: float, cnn_ms: float
     ) -> GrooveFeatures:
@@ -456,18 +482,24 @@ class FeatureExtractor:
         if not np.isfinite(init).all():
             timings["correct"] = 0.0
             timings["total"] = prep_ms + cnn_ms
+            flat = self._flat(p)
             res = failed(
-                Status.LOW_CONFIDENCE,
+                Status.NO_GROOVE if flat else Status.LOW_CONFIDENCE,
                 groove.name,
                 groove.num_points,
                 len(p),
                 self.method,
-                "the network gave no estimate for this profile",
+                flat or "the network gave no estimate for this profile",
                 timings,
             )
             return res
         corr = correct_corners(p, init, groove, self.params.correction)
         status, msg = decide_status(corr, groove, n_valid, self.params, self.method)
+        if status is not Status.OK:
+            # Checked only here: an ok groove (depth, corner angles) cannot be a lone line.
+            flat = self._flat(p)
+            if flat:
+                status, msg = Status.NO_GROOVE, flat
         points = corr.points if self.method == "cnn" else init.copy()
         noise = corr.noise_mask
         initial = init.copy()
