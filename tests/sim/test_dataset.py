@@ -84,7 +84,7 @@ def test_missing_truncated_corrupted_and_wrong_schema(tmp_path):
         load_dataset(t)
     c = tmp_path / "corrupt.h5"
     c.write_bytes(b"\0" * 64 + data[64:])
-    with pytest.raises(DatasetError, match="corrupt.h5"):
+    with pytest.raises(DatasetError, match=r"corrupt\.h5"):
         load_dataset(c)
     with h5py.File(p, "a") as f:
         f.attrs["schema_version"] = 2

@@ -93,7 +93,7 @@ def test_config_errors_name_the_key(tmp_path):
         load_config("nope")
     bad = tmp_path / "bad.yaml"
     bad.write_text("tjoint:\n  beta: [0.9, 0.3]\n")
-    with pytest.raises(ConfigError, match="tjoint.beta"):
+    with pytest.raises(ConfigError, match=r"tjoint\.beta"):
         load_config("train", bad)
     with pytest.raises(ConfigError, match="unknown preset"):
         load_config("train", preset="shiny")

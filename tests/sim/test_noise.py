@@ -146,11 +146,11 @@ def test_selection_first_and_last_differ_only_where_several_peaks(tscene):
     f = render_profiles(
         caster, SPEC, T, base.model_copy(update={"selection": "first"}), np.random.default_rng(3)
     )
-    l = render_profiles(
+    last = render_profiles(
         caster, SPEC, T, base.model_copy(update={"selection": "last"}), np.random.default_rng(3)
     )
     o = np.array([0.0, SPEC.fan_origin_z])
-    both = np.isfinite(f.raw[..., 0]) & np.isfinite(l.raw[..., 0])
+    both = np.isfinite(f.raw[..., 0]) & np.isfinite(last.raw[..., 0])
     rf = np.linalg.norm(f.raw[both] - o, axis=1)
-    rl = np.linalg.norm(l.raw[both] - o, axis=1)
+    rl = np.linalg.norm(last.raw[both] - o, axis=1)
     assert np.all(rf <= rl + 1e-9)

@@ -69,8 +69,18 @@ def plot_sections(ds, rows, ncols: int = 3):
     rows = list(rows)
     nr = int(np.ceil(len(rows) / ncols))
     fig, axs = plt.subplots(nr, ncols, figsize=(5 * ncols, 4.2 * nr), squeeze=False)
+    names = ("heel", "heel side", "saddle, heel side", "saddle, toe side", "toe side", "toe")
     for ax, i in zip(axs.flat, rows, strict=False):
         ideal = ds.ideal[i] if ds.ideal is not None else None
+        m = ds.meta
+        sec = int(m["section"][i]) if "section" in m else -1
+        title = (
+            f"section {sec} ({names[sec] if 0 <= sec < 6 else '?'}): φ={float(m['phi_deg'][i]):.0f}°, "
+            f"ψ={float(m['psi_deg'][i]):.0f}°, groove {float(m['groove_angle'][i]):.0f}°, "
+            f"bead {float(m['root_width'][i]):.1f} mm"
+            if ds.groove_type == "tjoint"
+            else _title(m, i, ds.groove_type)
+        )
         _draw(
             ax,
             ds.profiles[i],
@@ -78,10 +88,68 @@ def plot_sections(ds, rows, ncols: int = 3):
             ds.features[i],
             None,
             ds.point_names,
-            _title(ds.meta, i, ds.groove_type),
+            title,
         )
     for ax in list(axs.flat)[len(rows) :]:
         ax.set_visible(False)
     axs.flat[0].legend(fontsize=7, loc="best")
     fig.tight_layout()
     return fig
+
+
+#: The joint of the README figure: a 1000 mm leg, β = 0.6, θ = 75°, 25 mm brace wall.
+FIGURE_JOINT = {
+    "leg_diameter": [1000.0, 1000.0],
+    "beta": [0.6, 0.6],
+    "theta": [75.0, 75.0],
+    "brace_wall": [25.0, 25.0],
+    "bead_width": [6.0, 6.0],
+    "bead_width_variation": [1.0, 1.0],
+    "bead_convexity": [0.8, 0.8],
+    "toe_radius": [0.8, 0.8],
+    "waviness_amplitude": [0.15, 0.15],
+}
+
+
+def sections_figure(out, seed: int = 3, preset: str | None = None):
+    """Raw and ideal profiles from the six sections of one joint, heel → saddle → toe.
+
+    Scans the half joint φ = 0…180° (181 poses, the demo's scan plan) and plots the poses at
+    φ = 15°, 45°, …, 165°, one per section of :func:`weldgroove.geometry.section_index`.
+    """
+    import tempfile
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ..io.dataset import load_dataset
+    from .config import load_config
+    from .generate import generate_dataset
+
+    cfg = load_config(
+        "train",
+        preset=preset,
+        overrides={"tjoint": FIGURE_JOINT, "scan": {"phi_start": 0.0, "phi_end": 180.0}},
+    )
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "half_joint.h5"
+        generate_dataset(cfg, path, 181, seed=seed, scan="sector")
+        ds = load_dataset(path)
+    rows = [int(np.argmin(np.abs(ds.meta["phi_deg"] - p))) for p in range(15, 180, 30)]
+    fig = plot_sections(ds, rows, ncols=3)
+    fig.suptitle(
+        "One T-joint (leg Ø1000 mm, β = 0.6, θ = 75°, t_b = 25 mm) scanned heel → saddle → toe:\n"
+        "raw scanner points (grey), ideal profile (blue), geometric feature points (green)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    return fig
+
+
+if __name__ == "__main__":
+    import sys
+
+    sections_figure(sys.argv[1] if len(sys.argv) > 1 else "docs/figures/sections.png")

@@ -19,6 +19,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -189,9 +190,15 @@ def make_plan(config: GeneratorConfig, n: int, scan: str | None = None, seed: in
 
 
 def render_scene(
-    config: GeneratorConfig, seed: int, plan: Plan, k: int
+    config: GeneratorConfig, seed: int, plan: Plan, k: int, timings: dict | None = None
 ) -> dict[str, np.ndarray | dict]:
-    """All rows of scene ``k`` of ``plan`` (the scene is rendered in full, then cut to the plan)."""
+    """All rows of scene ``k`` of ``plan`` (the scene is rendered in full, then cut to the plan).
+
+    ``timings``, if given, accumulates wall seconds per stage (``scene``, ``bvh``, ``render``,
+    ``labels``).
+    """
+    clock = time.perf_counter
+    t0 = clock()
     spn = scanner_from(config)
     rng = scene_rng(seed, config.seed_salt, k)
     groove = get_groove(config.groove)
@@ -232,13 +239,23 @@ def render_scene(
         T, meta = vgroove_poses(vs, ys, spn, _jitter(config.jitter), rng)
         joint_id = k
         joint = {"R": np.inf, "r": 0.0, "theta": 0.0, "t_b": vs.t}
+    t1 = clock()
     caster = SceneCaster(scene)
+    t2 = clock()
     scan = render_profiles(caster, spn, T, config.reflection, rng)
     feats = ground_truth(scene, T)
-    P = len(T)
+    t3 = clock()
     take = slice(0, hi - lo)
     deriv = np.stack([derivative_corners(p, groove.name) for p in scan.ideal[take]])
-    rows = P if plan.mode == "scan" else hi - lo
+    if timings is not None:
+        for name, dt in (
+            ("scene", t1 - t0),
+            ("bvh", t2 - t1),
+            ("render", t3 - t2),
+            ("labels", clock() - t3),
+        ):
+            timings[name] = timings.get(name, 0.0) + dt
+    rows = hi - lo
     meta_out = {name: np.asarray(v)[take] for name, v in meta.items()}
     meta_out.update(
         joint_id=np.full(rows, joint_id, dtype=np.int64),
