@@ -154,6 +154,26 @@ def load_frames(out: Path) -> tuple[list, dict[tuple[int, int], dict]]:
     return plans, frames
 
 
+def _scene_of(out: Path, plan):
+    """The plan's scene, with the exact mesh that was rendered when its job file is still there."""
+    from dataclasses import replace
+
+    from .render import build_plan_scene
+
+    scene = build_plan_scene(plan)
+    job = out / "work" / f"scene_{plan.index:05d}.npz"
+    if job.exists():
+        with np.load(job) as z:
+            scene = replace(
+                scene,
+                vertices=z["vertices"].astype(np.float64),
+                faces=z["faces"].astype(np.int64),
+                face_surface=z["face_surface"].astype(np.int64),
+                face_lay=z["lay"].astype(np.float64),
+            )
+    return scene
+
+
 def _normals(ideal: np.ndarray) -> np.ndarray:
     """Unit normals (M, 2) of a profile polyline by central differences (NaN at gaps)."""
     d = np.gradient(ideal, axis=0)
@@ -254,7 +274,6 @@ def compare(out: Path, configs: dict[str, dict] | None = None, seed: int = 0) ->
     """
     from ..noise import ReflectionConfig, render_profiles
     from ..raycast import SceneCaster, cast_fan, ideal_profiles
-    from .render import build_plan_scene
 
     spec = ScannerSpec()
     configs = configs or {"fast": {}}
@@ -272,7 +291,7 @@ def compare(out: Path, configs: dict[str, dict] | None = None, seed: int = 0) ->
         idx = [j for j in range(len(plan.poses)) if (plan.index, j) in frames]
         if not idx:
             continue
-        scene = build_plan_scene(plan)
+        scene = _scene_of(out, plan)
         surfaces = scene.surface_names
         caster = SceneCaster(scene)
         T = plan.poses[idx]
@@ -328,7 +347,6 @@ def export(out: Path, seed: int = 0) -> list[Path]:
     from ...labels import derivative_corners
     from ..noise import ReflectionConfig, render_profiles
     from ..raycast import SceneCaster
-    from .render import build_plan_scene
 
     spec = ScannerSpec()
     plans, frames = load_frames(out)
@@ -341,7 +359,7 @@ def export(out: Path, seed: int = 0) -> list[Path]:
         idx = [j for j in range(len(plan.poses)) if (plan.index, j) in frames]
         if not idx:
             continue
-        scene = build_plan_scene(plan)
+        scene = _scene_of(out, plan)
         sim = render_profiles(SceneCaster(scene), spec, plan.poses[idx], ReflectionConfig(), rng)
         for a, j in enumerate(idx):
             fr = frames[(plan.index, j)]
