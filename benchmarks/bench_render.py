@@ -1,10 +1,12 @@
 """Blender backend speed: seconds per frame (photoreal + ideal render) and stripe extraction time.
 
-    python benchmarks/bench_render.py                       # 640x480, 16 spp, 5 frames, 1 worker
+    python benchmarks/bench_render.py                       # T-joint, 640x480, 16 spp, 5 frames
+    python benchmarks/bench_render.py --scene prism         # the V-groove prism of the tests
     python benchmarks/bench_render.py --frames 3 --samples 4 --resolution 160x120
 
-Renders the V-groove prism (``simulate/blender/prism.py``) from poses along the seam, then times
-``weldgroove.stripe.extract_stripe`` and the whole files → profiles step on the rendered images.
+Renders T-joint poses of the simulator's ``test`` distribution (the scenes of ``weldgroove render``)
+or the V-groove prism (``simulate/blender/prism.py``), then times ``weldgroove.stripe.extract_stripe``
+and the whole files → profiles step on the rendered images.
 Needs the ``blender`` extra. Prints medians; compare numbers only from the same machine.
 """
 
@@ -24,7 +26,7 @@ from weldgroove.sensor import ScannerSpec
 from weldgroove.simulate.blender.camera import scanner_camera
 from weldgroove.simulate.blender.frames import profiles_from_files
 from weldgroove.simulate.blender.job import RenderSettings, make_job
-from weldgroove.simulate.blender.looks import sample_scene_look
+from weldgroove.simulate.blender.looks import sample_look_for_materials, sample_scene_look
 from weldgroove.simulate.blender.pool import Frame, WorkerPool
 from weldgroove.simulate.blender.prism import looking_down, vgroove_prism
 from weldgroove.stripe import extract_stripe
@@ -42,21 +44,39 @@ def main() -> None:
         "--threads", type=int, default=0, help="Cycles threads per worker (0: cores / workers)"
     )
     ap.add_argument("--stripe-runs", type=int, default=200)
+    ap.add_argument("--scene", choices=("tjoint", "prism"), default="tjoint")
     args = ap.parse_args()
     w, h = (int(v) for v in args.resolution.lower().split("x"))
     threads = args.threads or max(1, (os.cpu_count() or 1) // args.workers)
     cv2.setNumThreads(1)
 
     spec = ScannerSpec()
-    prism = vgroove_prism()
-    look = sample_scene_look(prism.surface_kinds, np.random.default_rng(0), seed=0)
     rs = RenderSettings(width=w, height=h, samples=args.samples, threads=threads)
-    job = make_job(prism.vertices, prism.faces, prism.face_surface, prism.lay, look, spec, rs)
     cam = scanner_camera(spec, w, h)
     with tempfile.TemporaryDirectory() as tmp:
-        scene = str(job.save(Path(tmp) / "scene.npz"))
-        poses = [looking_down(y=float(y)) for y in np.linspace(-20, 20, args.frames)]
-        frames = [Frame(i, scene, T, f"{tmp}/f{i:03d}", i) for i, T in enumerate(poses)]
+        if args.scene == "prism":
+            prism = vgroove_prism()
+            look = sample_scene_look(prism.surface_kinds, np.random.default_rng(0), seed=0)
+            job = make_job(
+                prism.vertices, prism.faces, prism.face_surface, prism.lay, look, spec, rs
+            )
+            scene = str(job.save(Path(tmp) / "scene.npz"))
+            poses = [looking_down(y=float(y)) for y in np.linspace(-20, 20, args.frames)]
+            frames = [Frame(i, scene, T, f"{tmp}/f{i:03d}", i) for i, T in enumerate(poses)]
+        else:
+            from weldgroove.simulate.blender.render import build_plan_scene, plans_from_config
+            from weldgroove.simulate.config import load_config
+
+            plan = plans_from_config(
+                load_config("test", overrides={"poses_per_scene": args.frames}), args.frames, 0
+            )[0]
+            sc = build_plan_scene(plan)
+            look = sample_look_for_materials(
+                sc.surface_names, sc.materials, np.random.default_rng(0)
+            )
+            job = make_job(sc.vertices, sc.faces, sc.face_surface, sc.face_lay, look, spec, rs)
+            scene = str(job.save(Path(tmp) / "scene.npz"))
+            frames = [Frame(i, scene, T, f"{tmp}/f{i:03d}", i) for i, T in enumerate(plan.poses)]
         t0 = time.perf_counter()
         with WorkerPool(args.workers, Path(tmp) / "logs") as pool:
             res = sorted(pool.render(frames), key=lambda r: r.frame.index)
@@ -82,7 +102,7 @@ def main() -> None:
             tp.append(time.perf_counter() - t)
 
     print(
-        f"Blender {w}x{h}, {args.samples} spp, ideal {rs.ideal_samples} spp, {args.workers} worker(s) x {threads} Cycles threads, {args.frames} frames"
+        f"Blender, {args.scene} scene, {w}x{h}, {args.samples} spp, ideal {rs.ideal_samples} spp, {args.workers} worker(s) x {threads} Cycles threads, {args.frames} frames"
     )
     print(f"  photoreal render   median {statistics.median(rend):6.2f} s/frame")
     print(f"  ideal render       median {statistics.median(ideal):6.2f} s/frame")
