@@ -39,7 +39,16 @@ from .plan import PoseJitter, tjoint_poses, vgroove_poses
 from .raycast import SceneCaster
 from .scene import build_tjoint_scene, build_vgroove_scene, ground_truth
 
-__all__ = ["GenerationError", "Plan", "generate_dataset", "make_plan", "render_scene", "scene_rng"]
+__all__ = [
+    "GenerationError",
+    "Plan",
+    "SceneDraw",
+    "draw_scene",
+    "generate_dataset",
+    "make_plan",
+    "render_scene",
+    "scene_rng",
+]
 
 JOINT_KEY = 2**31
 
@@ -189,19 +198,66 @@ def make_plan(config: GeneratorConfig, n: int, scan: str | None = None, seed: in
     return Plan("scan", n, starts, phi)
 
 
-def render_scene(
-    config: GeneratorConfig, seed: int, plan: Plan, k: int, timings: dict | None = None
-) -> dict[str, np.ndarray | dict]:
-    """All rows of scene ``k`` of ``plan`` (the scene is rendered in full, then cut to the plan).
+@dataclass(frozen=True)
+class SceneDraw:
+    """Everything scene ``index`` of a plan draws before rendering (for other backends too).
 
-    ``timings``, if given, accumulates wall seconds per stage (``scene``, ``bvh``, ``render``,
-    ``labels``).
+    Attributes
+    ----------
+    index : int
+    joint : TJointSpec or VGrooveSpec
+    prep : GroovePrep or None
+    phi_center : float
+        Patch centre, degrees (T-joint).
+    half_length : float
+        Patch half length along the seam, mm.
+    materials : dict of str to Material
+    poses : ndarray (P, 4, 4)
+        All poses of the scene (the plan may keep only the first ``rows``).
+    meta : dict of str to ndarray (P,)
+    joint_id : int
+    rows : int
+        Rows of the plan made from this scene.
     """
-    clock = time.perf_counter
-    t0 = clock()
+
+    index: int
+    groove: str
+    joint: object
+    prep: GroovePrep | None
+    phi_center: float
+    half_length: float
+    seam_step: float
+    materials: dict
+    poses: np.ndarray
+    meta: dict
+    joint_id: int
+    rows: int
+
+    def build(self):
+        """The scene's mesh (:class:`~weldgroove.simulate.scene.Scene`)."""
+        if self.groove == "tjoint":
+            return build_tjoint_scene(
+                self.joint, self.prep, self.phi_center, half_length=self.half_length,
+                seam_step=self.seam_step, materials=self.materials,
+            )  # fmt: skip
+        return build_vgroove_scene(
+            self.joint, length=2 * self.half_length, materials=self.materials
+        )
+
+    def joint_meta(self) -> dict[str, float]:
+        j = self.joint
+        if self.groove == "tjoint":
+            return {"R": j.R, "r": j.r, "theta": j.theta, "t_b": j.t_b}
+        return {"R": np.inf, "r": 0.0, "theta": 0.0, "t_b": j.t}
+
+
+def draw_scene(
+    config: GeneratorConfig, seed: int, plan: Plan, k: int
+) -> tuple[SceneDraw, np.random.Generator]:
+    """The joint, materials and poses of scene ``k``, and the scene's generator positioned for
+    the noise model (what :func:`render_scene` renders, draw for draw)."""
     spn = scanner_from(config)
     rng = scene_rng(seed, config.seed_salt, k)
-    groove = get_groove(config.groove)
     lo, hi = int(plan.starts[k]), int(plan.starts[k + 1])
     if config.groove == "tjoint":
         if plan.mode == "scan":
@@ -222,12 +278,12 @@ def render_scene(
         half = config.patch_half_length
         if plan.mode == "scan":
             half = max(half, 0.5 * config.scan.scene_span + 30.0)
-        scene = build_tjoint_scene(
-            spec, prep, center, half_length=half, seam_step=config.seam_step, materials=mats
-        )
         view = rng.uniform(*config.view_fraction, len(phis))
         T, meta = tjoint_poses(spec, prep, phis, spn, jit, rng, view_fraction=view)
-        joint = {"R": spec.R, "r": spec.r, "theta": spec.theta, "t_b": spec.t_b}
+        draw = SceneDraw(
+            k, "tjoint", spec, prep, float(center), half, config.seam_step, mats, T, meta,
+            joint_id, hi - lo,
+        )  # fmt: skip
     else:
         vs = sample_vgroove(rng, config)
         ys = rng.uniform(-config.pose_spread, config.pose_spread, config.poses_per_scene)
@@ -235,10 +291,30 @@ def render_scene(
             rng, config,
             ("left_surface", "left_bevel", "bead", "right_bevel", "right_surface", "root_face"),
         )  # fmt: skip
-        scene = build_vgroove_scene(vs, length=2 * config.patch_half_length, materials=mats)
         T, meta = vgroove_poses(vs, ys, spn, _jitter(config.jitter), rng)
-        joint_id = k
-        joint = {"R": np.inf, "r": 0.0, "theta": 0.0, "t_b": vs.t}
+        draw = SceneDraw(
+            k, "vgroove", vs, None, 0.0, config.patch_half_length, config.seam_step, mats, T,
+            meta, k, hi - lo,
+        )  # fmt: skip
+    return draw, rng
+
+
+def render_scene(
+    config: GeneratorConfig, seed: int, plan: Plan, k: int, timings: dict | None = None
+) -> dict[str, np.ndarray | dict]:
+    """All rows of scene ``k`` of ``plan`` (the scene is rendered in full, then cut to the plan).
+
+    ``timings``, if given, accumulates wall seconds per stage (``scene``, ``bvh``, ``render``,
+    ``labels``).
+    """
+    clock = time.perf_counter
+    t0 = clock()
+    spn = scanner_from(config)
+    groove = get_groove(config.groove)
+    draw, rng = draw_scene(config, seed, plan, k)
+    scene = draw.build()
+    T, meta, joint_id, joint = draw.poses, draw.meta, draw.joint_id, draw.joint_meta()
+    lo, hi = 0, draw.rows
     t1 = clock()
     caster = SceneCaster(scene)
     t2 = clock()
