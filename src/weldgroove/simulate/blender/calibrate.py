@@ -34,7 +34,7 @@ import numpy as np
 from ...sensor import ScannerSpec
 from .job import RenderSettings
 
-__all__ = ["compare", "export", "frame_stats", "load_frames", "main", "render"]
+__all__ = ["compare", "export", "frame_stats", "load_frames", "main", "render", "render_figure"]
 
 
 def _plans_to_json(plans) -> list[dict]:
@@ -487,6 +487,67 @@ def _figure(res: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def render_figure(out: Path, name: str, path: Path) -> None:
+    """One calibration frame: the photoreal render, a close-up with both stripe centres, the ideal.
+
+    Parameters
+    ----------
+    out : Path
+        Calibration directory (the frame's images must have been kept, as ``render`` does).
+    name : str
+        Frame name, ``s<scene>_p<pose>``.
+    path : Path
+        PNG to write.
+    """
+    import cv2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    prefix = out / "work" / name
+    img = cv2.imread(str(prefix) + "_render.png", cv2.IMREAD_COLOR)
+    ideal = cv2.imread(str(prefix) + "_ideal.png", cv2.IMREAD_UNCHANGED)
+    if img is None or ideal is None:
+        raise FileNotFoundError(f"{prefix}_render.png / _ideal.png: not found (images not kept?)")
+    with np.load(out / "frames" / f"{name}.npz") as z:
+        rows, rows_i = z["rows"], z["rows_ideal"]
+    ok = np.isfinite(rows_i)
+    cols = np.nonzero(ok)[0]
+    # close-up around the groove: the columns where the two centres differ most
+    diff = np.nan_to_num(np.abs(rows - rows_i), nan=0.0)
+    c0 = int(np.argmax(np.convolve(diff, np.ones(41), "same")))
+    c0 = int(np.clip(c0, 60, img.shape[1] - 60))
+    r0 = int(np.nanmedian(rows_i[max(c0 - 40, 0) : c0 + 40]))
+    r0 = int(np.clip(r0, 45, img.shape[0] - 45))
+    fig, ax = plt.subplots(
+        1, 3, figsize=(13, 3.6), gridspec_kw={"width_ratios": [1.33, 1.33, 1.33]}
+    )
+    ax[0].imshow(img[..., ::-1])
+    ax[0].add_patch(plt.Rectangle((c0 - 60, r0 - 45), 120, 90, fill=False, ec="w", lw=0.8))
+    ax[0].set_title("photoreal render (16 spp)", fontsize=9)
+    crop = img[r0 - 45 : r0 + 45, c0 - 60 : c0 + 60, ::-1]
+    ax[1].imshow(crop, extent=(c0 - 60.5, c0 + 59.5, r0 + 44.5, r0 - 45.5))
+    ax[1].plot(cols, rows_i[cols], "-", color="yellow", lw=0.8, label="ideal image centre")
+    ax[1].plot(
+        np.arange(len(rows)), rows, ".", color="cyan", ms=1.5, label="render centre (peak GGM)"
+    )
+    ax[1].set_xlim(c0 - 60.5, c0 + 59.5)
+    ax[1].set_ylim(r0 + 44.5, r0 - 45.5)
+    ax[1].legend(fontsize=7, loc="lower right")
+    ax[1].set_title("close-up: bead and bevel, inter-reflection glow", fontsize=9)
+    ax[2].imshow(ideal, cmap="gray")
+    ax[2].set_title("ideal render (white diffuse, no ambient, direct light)", fontsize=9)
+    for a in ax:
+        a.set_xticks([])
+        a.set_yticks([])
+    fig.suptitle(name, fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m weldgroove.simulate.blender.calibrate")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -502,6 +563,8 @@ def main(argv: list[str] | None = None) -> int:
     c = sub.add_parser("compare", help="compare with the fast backend")
     c.add_argument("out", type=Path)
     c.add_argument("--figure", type=Path, default=None)
+    c.add_argument("--render-figure", type=Path, default=None, help="PNG of one frame's images")
+    c.add_argument("--frame", default="s00000_p01", help="frame of --render-figure")
     c.add_argument("--json", type=Path, default=None)
     c.add_argument(
         "--variant",
@@ -532,6 +595,8 @@ def main(argv: list[str] | None = None) -> int:
     print(_table(res, get_groove("tjoint").point_names))
     if a.figure:
         _figure(res, a.figure)
+    if a.render_figure:
+        render_figure(a.out, a.frame, a.render_figure)
     if a.json:
         a.json.write_text(json.dumps({k: v for k, v in res.items() if k != "examples"}, indent=1))
     return 0
