@@ -189,6 +189,7 @@ def frame_stats(
     n_surfaces: int,
     ghost_mm: float = 0.5,
     corner_mm: float = 1.0,
+    far_mm: float = 2.0,
 ) -> dict[str, np.ndarray]:
     """Per-frame comparison of a raw profile with the ray-cast ideal.
 
@@ -200,13 +201,15 @@ def frame_stats(
     gt : ndarray, shape (K, 2)
         Ground-truth feature points.
     n_surfaces : int
-    ghost_mm, corner_mm : float
-        Thresholds, mm.
+    ghost_mm, corner_mm, far_mm : float
+        Thresholds, mm: a valid point farther than ``ghost_mm`` from the ideal is a ghost (``far``
+        beyond ``far_mm``: mirror ghosts and spikes rather than glow-shifted centres); the corner
+        bias uses the points within ``corner_mm`` of a feature point.
 
     Returns
     -------
     dict
-        ``n_ideal``, ``n_invalid``, ``n_ghost``, ``abs_err`` per surface (list of arrays of the
+        ``n_ideal``, ``n_invalid``, ``n_ghost``, ``n_far``, ``n_valid``, ``abs_err`` per surface (list of arrays of the
         non-ghost |error|), ``corner_err`` (K lists of signed normal errors).
     """
     ok_i = np.all(np.isfinite(ideal), axis=1)
@@ -229,6 +232,7 @@ def frame_stats(
         "n_ideal": int(ok_i.sum()),
         "n_invalid": int((ok_i & ~ok_r).sum()),
         "n_ghost": int(ghost.sum()),
+        "n_far": int((both & (err > far_mm)).sum()),
         "n_valid": int(both.sum()),
         "abs_err": abs_err,
         "corner_err": corner,
@@ -244,6 +248,7 @@ def _aggregate(stats: list[dict], n_surfaces: int, k: int) -> dict:
     return {
         "invalid_fraction": sum(s["n_invalid"] for s in stats) / max(n_ideal, 1),
         "ghost_fraction": sum(s["n_ghost"] for s in stats) / max(n_valid, 1),
+        "far_fraction": sum(s["n_far"] for s in stats) / max(n_valid, 1),
         "frames_with_ghosts": float(ghost_frames),
         "median_abs_err": [float(np.median(a)) if a.size else float("nan") for a in surf],
         "p95_abs_err": [float(np.percentile(a, 95)) if a.size else float("nan") for a in surf],
@@ -408,16 +413,17 @@ def export(out: Path, seed: int = 0) -> list[Path]:
 def _table(res: dict, point_names: tuple[str, ...]) -> str:
     surf = res["surfaces"]
     head = (
-        "| profiles | invalid | ghost pts | frames w/ ghosts | "
+        "| profiles | invalid | off > 0.5 mm | off > 2 mm | frames w/ off pts | "
         + " | ".join(f"median err {s}" for s in surf)
         + " | "
         + " | ".join(f"bias {p}" for p in point_names)
         + " |"
     )
-    lines = [head, "|" + "---|" * (4 + len(surf) + len(point_names))]
+    lines = [head, "|" + "---|" * (5 + len(surf) + len(point_names))]
     for name, r in res["rows"].items():
         lines.append(
             f"| {name} | {100 * r['invalid_fraction']:.1f} % | {100 * r['ghost_fraction']:.2f} % | "
+            f"{100 * r['far_fraction']:.2f} % | "
             f"{100 * r['frames_with_ghosts']:.0f} % | "
             + " | ".join(f"{v:.3f}" for v in r["median_abs_err"])
             + " | "
