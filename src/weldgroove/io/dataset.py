@@ -361,6 +361,10 @@ class DatasetWriter:
             f.close()
         finally:
             if exc_type is None:
+                # mkstemp creates 0600; give the finished file the usual umask permissions
+                mask = os.umask(0)
+                os.umask(mask)
+                os.chmod(tmp, 0o666 & ~mask)
                 os.replace(tmp, self.path)
             else:
                 tmp.unlink(missing_ok=True)
