@@ -398,17 +398,24 @@ def ghost_segments(
 
     A segment is a ghost when (i) more than ``ghost_fraction`` of its points lie behind the surface
     model of the other segments (:func:`surface_edges`) along their
-    line of sight by more than ``tau_ghost``: such a spot would be hidden; or (ii) its extent
+    line of sight by more than ``tau_ghost`` (such a spot would be hidden) and it does not meet
+    another segment at a corner (:func:`_meets_a_neighbour`: a groove side meeting a plate at its
+    edge is observed surface, even where the model bridges over it); or (ii) its extent
     crosses a larger segment's extent away from both ends (by more than ``g_gap``).
     """
     if len(segments) < 2:
         return []
     ghosts: set[int] = set()
+    ends = np.stack([points[[s.members[0], s.members[-1]]] for s in segments])  # (S, 2, 2)
     for i, seg in enumerate(segments):
         others = [s for j, s in enumerate(segments) if j != i]
         ea, eb = surface_edges(others, params)
         depth = hidden_depth(points[seg.members], ea, eb, origin)
-        if (depth.max(axis=1) > params.tau_ghost).mean() > params.ghost_fraction:
+        if (depth.max(axis=1) > params.tau_ghost).mean() <= params.ghost_fraction:
+            continue
+        # A segment whose end touches another segment's end is part of the observed surface (a
+        # groove side meeting a plate at its edge), however the surface model passes over it.
+        if not _meets_a_neighbour(i, segments, ends, params):
             ghosts.add(i)
     for i in range(len(segments)):
         for j in range(i + 1, len(segments)):
@@ -417,6 +424,29 @@ def ghost_segments(
             if _extents_cross(segments[i], segments[j], params.g_gap):
                 ghosts.add(i if segments[i].size < segments[j].size else j)
     return sorted(ghosts)
+
+
+def _meets_a_neighbour(
+    i: int, segments: list[Segment], ends: np.ndarray, params: RansacParams
+) -> bool:
+    """Whether segment ``i`` meets another segment at a corner: an end point of each within
+    ``g_gap`` of the other's, and the two lines intersecting within ``g_gap`` of both."""
+    sin_min = np.sin(np.radians(params.theta_min))
+    for j, other in enumerate(segments):
+        if j == i:
+            continue
+        gap = np.linalg.norm(ends[i][:, None, :] - ends[j][None, :, :], axis=-1)
+        if gap.min() > params.g_gap:
+            continue
+        ki, kj = np.unravel_index(np.argmin(gap), gap.shape)
+        c = intersect_lines(segments[i].line, other.line, sin_min)
+        if (
+            c is not None
+            and np.linalg.norm(c - ends[i][ki]) <= params.g_gap
+            and np.linalg.norm(c - ends[j][kj]) <= params.g_gap
+        ):
+            return True
+    return False
 
 
 def _extents_cross(s1: Segment, s2: Segment, margin: float) -> bool:
