@@ -5,6 +5,7 @@ Two steps, so that the slow one can run in the background and be resumed::
     python -m weldgroove.simulate.blender.calibrate render --n 240 --out DIR \\
         --samples 8 --resolution 640x480 --workers 2 --seed 0
     python -m weldgroove.simulate.blender.calibrate compare DIR [--figure docs/figures/calibration.png]
+    python -m weldgroove.simulate.blender.calibrate reextract DIR --mode all   # plain grey-gravity
     python -m weldgroove.simulate.blender.calibrate export DIR   # datasets for `weldgroove evaluate`
 
 ``render`` samples scenes and poses (``render.sample_plans``), renders them and stores each frame's
@@ -34,7 +35,16 @@ import numpy as np
 from ...sensor import ScannerSpec
 from .job import RenderSettings
 
-__all__ = ["compare", "export", "frame_stats", "load_frames", "main", "render", "render_figure"]
+__all__ = [
+    "compare",
+    "export",
+    "frame_stats",
+    "load_frames",
+    "main",
+    "reextract",
+    "render",
+    "render_figure",
+]
 
 
 def _plans_to_json(plans) -> list[dict]:
@@ -96,7 +106,11 @@ def render(
         plans = sample_plans(n, np.random.default_rng(seed), spec)
         plans_path.write_text(json.dumps(_plans_to_json(plans)))
     settings = RenderSettings(width=width, height=height, samples=samples, threads=threads)
-    (out / "settings.json").write_text(json.dumps(asdict(settings)))
+    from .camera import scanner_camera
+
+    cam = scanner_camera(spec, width, height)
+    camera = {"K": cam.K.tolist(), "R": cam.R.tolist(), "center": cam.center.tolist()}
+    (out / "settings.json").write_text(json.dumps({**asdict(settings), "camera": camera}))
     todo = []
     for p in plans:
         done = all(
@@ -141,6 +155,36 @@ def render(
             f"eta {el / k * (n_todo - k) / 60:.1f} min",
             flush=True,
         )
+
+
+def reextract(out: Path, mode: str = "all") -> int:
+    """Extract the kept images again with ``StripeParams(mode=mode)``; store the profiles as
+    ``profile_<mode>`` and ``profile_tri_<mode>`` in each frame file. Returns the frames updated."""
+    from ...stripe import PinholeCamera, StripeParams
+    from .camera import scanner_camera
+    from .frames import profiles_from_files
+
+    spec = ScannerSpec()
+    st = json.loads((out / "settings.json").read_text())
+    cam = scanner_camera(spec, st["width"], st["height"])
+    if "camera" in st:  # the camera the frames were rendered with
+        c = st["camera"]
+        cam = PinholeCamera(
+            np.array(c["K"]), np.array(c["R"]), np.array(c["center"]), st["width"], st["height"]
+        )
+    n = 0
+    for f in sorted((out / "frames").glob("s*_p*.npz")):
+        with np.load(f) as z:
+            data = {k: z[k] for k in z.files}
+        prefix = out / "work" / f.stem
+        if not Path(str(prefix) + ".exr").exists():
+            continue
+        fp = profiles_from_files(prefix, data["pose"], spec, cam, StripeParams(mode=mode))
+        data[f"profile_{mode}"] = fp.profile
+        data[f"profile_tri_{mode}"] = fp.profile_tri
+        np.savez(f, **data)
+        n += 1
+    return n
 
 
 def load_frames(out: Path) -> tuple[list, dict[tuple[int, int], dict]]:
@@ -314,6 +358,10 @@ def compare(out: Path, configs: dict[str, dict] | None = None, seed: int = 0) ->
             rows["blender_exr"].append(frame_stats(fr["profile"], ideal[a], surf, gt, ns))
             rows["blender_tri"].append(frame_stats(fr["profile_tri"], ideal[a], surf, gt, ns))
             rows["blender_ideal"].append(frame_stats(fr["ideal"], ideal[a], surf, gt, ns))
+            for key in ("profile_all", "profile_tri_all"):
+                if key in fr:
+                    name = "blender_exr_all" if key == "profile_all" else "blender_tri_all"
+                    rows.setdefault(name, []).append(frame_stats(fr[key], ideal[a], surf, gt, ns))
             for name in configs:
                 rows[name].append(frame_stats(fast[name][a], ideal[a], surf, gt, ns))
             if len(examples) < 6:
@@ -579,10 +627,16 @@ def main(argv: list[str] | None = None) -> int:
         help="fast-backend variant: NAME=JSON overrides, e.g. glossy='{\"ghost_gain\": 2.0}'",
     )
     c.add_argument("--seed", type=int, default=0)
+    x = sub.add_parser("reextract", help="extract the kept images again with another GGM mode")
+    x.add_argument("out", type=Path)
+    x.add_argument("--mode", choices=("all", "peak"), default="all")
     e = sub.add_parser("export", help="write the frames as dataset files for weldgroove evaluate")
     e.add_argument("out", type=Path)
     e.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
+    if a.cmd == "reextract":
+        print(f"{reextract(a.out, a.mode)} frames re-extracted with mode={a.mode}")
+        return 0
     if a.cmd == "export":
         for p in export(a.out, a.seed):
             print(p)
