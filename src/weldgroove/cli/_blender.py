@@ -96,7 +96,10 @@ def render(
 
         def tick(fr) -> None:
             nonlocal failed
-            failed += fr.profiles is None
+            if fr.profiles is None:
+                failed += 1
+                name = f"scene {fr.plan.index} pose {fr.pose_index}"
+                typer.echo(f"warning: {name} failed and is left out: {fr.error}", err=True)
             bar.update(task, advance=1, failed=failed)
 
         try:
