@@ -87,9 +87,9 @@ def _corners(kappa: np.ndarray, sign: float, spacing: float, min_turn: float):
     peaks, _ = find_peaks(sig)
     if len(peaks) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0)
-    valleys, _ = find_peaks(-sig)
-    zero = np.flatnonzero(sig == 0)
-    bounds = np.union1d(valleys, zero)
+    # stretch boundaries: local minima (plateaus included) and zeros of the one-signed signal
+    inner = (sig[1:-1] <= sig[:-2]) & (sig[1:-1] <= sig[2:])
+    bounds = np.flatnonzero(np.concatenate([[sig[0] == 0], inner, [sig[-1] == 0]]) | (sig == 0))
     acc = np.concatenate([[0.0], np.cumsum(sig) * spacing])
     k = np.searchsorted(bounds, peaks)
     lo = np.where(k > 0, bounds[np.maximum(k - 1, 0)], 0)

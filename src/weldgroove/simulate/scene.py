@@ -28,6 +28,7 @@ from .materials import DEFAULT_MATERIALS, Material
 __all__ = [
     "TJOINT_SURFACES",
     "Scene",
+    "build_scene",
     "build_tjoint_scene",
     "build_vgroove_scene",
     "ground_truth",
@@ -339,6 +340,20 @@ def build_vgroove_scene(
         section_psi=np.array([180.0]),
         section_groove_angle=np.array([spec.groove_angle]),
         section_root_width=np.array([sec.root_width]),
+    )
+
+
+def build_scene(joint: TJointSpec | VGrooveSpec, prep: GroovePrep | None = None, **kwargs) -> Scene:
+    """Mesh a joint: a T/Y-joint patch (``prep`` and ``phi_center`` required, see
+    :func:`build_tjoint_scene`) or a V-groove prism (:func:`build_vgroove_scene`)."""
+    if isinstance(joint, TJointSpec):
+        if prep is None or "phi_center" not in kwargs:
+            raise ValueError("a T-joint scene needs prep= and phi_center=")
+        return build_tjoint_scene(joint, prep, **kwargs)
+    if isinstance(joint, VGrooveSpec):
+        return build_vgroove_scene(joint, **kwargs)
+    raise TypeError(
+        f"unknown joint type {type(joint).__name__}; expected TJointSpec or VGrooveSpec"
     )
 
 
