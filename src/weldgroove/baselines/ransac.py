@@ -1249,18 +1249,26 @@ class _Refiner:
             if models["brace_wall"] is not None and np.isfinite(p1).all():
                 add(_model_polyline(models["brace_wall"], p1, first)[::-1], "brace_wall")
             add(np.stack([p1, p2]), "bevel")
-            add(np.stack([p2, p4]), "bead")
+            add(self._bead_path(models, p2, p4), "bead")
             if models["leg"] is not None and np.isfinite(p4).all():
                 add(_model_polyline(models["leg"], p4, last), "leg")
         else:
             if models["left_surface"] is not None and np.isfinite(p1).all():
                 add(_model_polyline(models["left_surface"], p1, first)[::-1], "left_surface")
             add(np.stack([p1, p2]), "left_bevel")
-            add(np.stack([p2, p4]), "bead")
+            add(self._bead_path(models, p2, p4), "bead")
             add(np.stack([p4, p5]), "right_bevel")
             if models["right_surface"] is not None and np.isfinite(p5).all():
                 add(_model_polyline(models["right_surface"], p5, last), "right_surface")
         return verts, labels
+
+    @staticmethod
+    def _bead_path(models: dict[str, Model | None], p2: np.ndarray, p4: np.ndarray) -> np.ndarray:
+        """The bead in the template polyline: its arc for a circle model, else the chord."""
+        bead = models.get("bead")
+        if isinstance(bead, Circle) and np.isfinite(p2).all() and np.isfinite(p4).all():
+            return _model_polyline(bead, p2, p4)
+        return np.stack([p2, p4])
 
     def _distances(
         self, models: dict[str, Model | None], c: np.ndarray
@@ -1374,6 +1382,12 @@ class _Refiner:
             return np.full(2, np.nan)
         if np.allclose(p2, p4):
             return p2.copy()
+        bead = getattr(self, "_bead_model", None)
+        if isinstance(bead, Circle):  # half way along the fitted bead arc
+            a2 = np.arctan2(*(p2 - bead.c)[::-1])
+            a4 = np.arctan2(*(p4 - bead.c)[::-1])
+            am = a2 + 0.5 * ((a4 - a2 + np.pi) % (2 * np.pi) - np.pi)
+            return bead.c + bead.r * np.array([np.cos(am), np.sin(am)])
         q = self.pts[self.usable_now]
         k2 = int(np.argmin(np.linalg.norm(q - p2, axis=1)))
         k4 = int(np.argmin(np.linalg.norm(q - p4, axis=1)))
