@@ -86,3 +86,24 @@ def test_make_segment_extent():
     np.testing.assert_allclose(s.a, [0, 0], atol=1e-12)
     np.testing.assert_allclose(s.b, [3, 3], atol=1e-12)
     assert abs(s.angle - 45.0) < 1e-9
+
+
+def test_edge_distances_match_point_segment_distance():
+    from weldgroove.baselines.ransac import _edge_distances
+    from weldgroove.fit import point_segment_distance
+
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(50, 2))
+    a = rng.normal(size=(7, 2))
+    b = rng.normal(size=(7, 2))
+    b[3] = a[3]  # a degenerate edge: the distance to its point
+    want = np.stack([point_segment_distance(p, a[k], b[k]) for k in range(7)], axis=1)
+    np.testing.assert_allclose(_edge_distances(p, a, b), want, atol=1e-12)
+
+
+def test_hypothesis_distances():
+    from weldgroove.baselines.segments import hypothesis_distances
+
+    pts = np.array([[0.0, 250.0], [1.0, 251.0], [2.0, 250.0], [0.0, 252.0]])
+    d = hypothesis_distances(pts, np.array([[0, 1]]))
+    np.testing.assert_allclose(d[0], [0.0, 0.0, np.sqrt(2), np.sqrt(2)], atol=1e-12)

@@ -33,7 +33,6 @@ from ..fit import (
     fit_line,
     intersect_line_circle,
     intersect_lines,
-    point_segment_distance,
 )
 from ..grooves import GrooveType, get_groove
 from ..sensor import ScannerSpec
@@ -113,9 +112,11 @@ class RansacParams:
     cc_floor : float
         Lower bound of that drop distance, mm (so that exact data keeps its points).
     w_narrow : float
-        Root width below which the root counts as narrow, mm.
+        Root width below which the root counts as narrow, mm (reported in the message; the root
+        windows are bounded by 0.45 × the root width whatever the width).
     tau_snap : float
-        A corner farther than this from every profile point is rejected, mm.
+        A corner farther than this from every profile point makes the result ``low_confidence``,
+        mm.
     n_ee : int
         Maximum error-elimination iterations.
     kappa : float
@@ -1278,7 +1279,9 @@ class _Refiner:
         n = len(self.pts)
         if not edges:
             return np.full(n, np.inf), np.full(n, -1)
-        d = np.stack([point_segment_distance(self.pts, e[0], e[1]) for e in edges], axis=1)
+        d = _edge_distances(
+            self.pts, np.stack([e[0] for e in edges]), np.stack([e[1] for e in edges])
+        )
         k = np.argmin(d, axis=1)
         return d[np.arange(n), k], np.asarray(labels)[k]
 
@@ -1426,7 +1429,23 @@ class _Refiner:
             msgs.append("open root: P2 = P3 = P4 at the groove bottom")
         if self.root_case in ("A", "B"):
             msgs.append(f"narrow root (case {self.root_case})")
+        elif self.root_case == "segment":
+            w_r = float(np.linalg.norm(c[3] - c[1]))
+            if w_r < self.p.w_narrow:
+                msgs.append(f"narrow root: width {w_r:.2f} mm < w_narrow {self.p.w_narrow} mm")
         return status, msgs
+
+
+def _edge_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Three-case point–segment distance (:func:`weldgroove.fit.point_segment_distance`) of points
+    ``p`` (n, 2) to every edge ``a``–``b`` (E, 2) at once, shape (n, E), mm."""
+    ab = b - a
+    den = np.einsum("ij,ij->i", ab, ab)
+    rel = p[:, None, :] - a[None, :, :]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.einsum("nej,ej->ne", rel, ab) / den
+    t = np.clip(np.where(den > 0, t, 0.0), 0.0, 1.0)
+    return np.linalg.norm(rel - t[..., None] * ab[None, :, :], axis=-1)
 
 
 def _tangent(circle: Circle, near: np.ndarray) -> Line:

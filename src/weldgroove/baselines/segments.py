@@ -93,15 +93,19 @@ def sample_pairs(
 
 
 def hypothesis_distances(points: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """Perpendicular distances of all points to the lines through each pair, shape (H, n), mm."""
-    p1 = points[pairs[:, 0]]
-    d = points[pairs[:, 1]] - p1
+    """Perpendicular distances of all points to the lines through each pair, shape (H, n), mm.
+
+    One matrix product: each line as (n_x, n_z, −n·p₁) against the points as [x, z, 1], with the
+    points centred first for conditioning.
+    """
+    centre = points.mean(axis=0)
+    q = points - centre
+    p1 = q[pairs[:, 0]]
+    d = q[pairs[:, 1]] - p1
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    # normal (-d_z, d_x); distance = |n · (p - p1)|
-    return np.abs(
-        (points[None, :, 0] - p1[:, 0, None]) * -d[:, 1, None]
-        + (points[None, :, 1] - p1[:, 1, None]) * d[:, 0, None]
-    )
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=1)  # (H, 2)
+    offset = -(normal * p1).sum(axis=1)
+    return np.abs(normal @ q.T + offset[:, None])
 
 
 def run_labels(
