@@ -16,8 +16,7 @@ pytest.importorskip("onnxscript")
 from weldgroove.model.card import read_card, sha256_file  # noqa: E402
 from weldgroove.model.data import TrainingData  # noqa: E402
 from weldgroove.model.encoding import decode, encode  # noqa: E402
-from weldgroove.model.export import export_onnx, export_run  # noqa: E402
-from weldgroove.model.network import GrooveCNN  # noqa: E402
+from weldgroove.model.export import export_run  # noqa: E402
 from weldgroove.model.runtime import ModelError, OnnxGrooveModel  # noqa: E402
 from weldgroove.model.train import TrainArgs, build_model, load_checkpoint, train  # noqa: E402
 
@@ -99,11 +98,19 @@ def test_corrupted_file_is_refused(exported, tmp_path):
 
 def test_mismatched_graph_is_refused_even_with_a_matching_hash(exported, tmp_path):
     path = _copy(exported, tmp_path)
-    export_onnx(GrooveCNN(num_points=4), path)  # 8 outputs, the card says 5 points
-    card = json.loads(path.with_suffix(".json").read_text())
-    card["onnx_sha256"] = sha256_file(path)
-    path.with_suffix(".json").write_text(json.dumps(card))
-    with pytest.raises(ModelError, match=r"graph output .* does not match the card"):
+    card_path = path.with_suffix(".json")
+    card = json.loads(card_path.read_text())
+    # The hash pins the ONNX file, not the card: a card that promises another input length.
+    card["encoding"]["length"] = 64
+    card["input"]["shape"] = [None, 3, 64]
+    card_path.write_text(json.dumps(card))
+    with pytest.raises(ModelError, match=r"graph input .* does not match the card"):
+        OnnxGrooveModel.load(path)
+    card["encoding"]["length"] = 128
+    card["input"]["shape"] = [None, 3, 128]
+    card["point_names"] = ["P1", "P2", "P3", "P4"]
+    card_path.write_text(json.dumps(card))
+    with pytest.raises(ModelError, match="4 points, groove type 'vgroove' has 5"):
         OnnxGrooveModel.load(path)
 
 

@@ -168,6 +168,11 @@ class OnnxGrooveModel:
                 f"[batch, {want_in[0]}, {want_in[1]}])"
             )
         k2 = 2 * len(card.point_names)
+        if card.input.shape[1:] != want_in or card.output.shape[1:] != [k2]:
+            raise ModelError(
+                f"{card_path}: input {card.input.shape} / output {card.output.shape} disagree "
+                f"with its encoding and points ([batch, {want_in[0]}, {want_in[1]}], [batch, {k2}])"
+            )
         if len(outputs) != 1 or outputs[0].name != card.output.name or outputs[0].shape[1:] != [k2]:
             got = [(o.name, o.shape) for o in outputs]
             raise ModelError(
