@@ -34,6 +34,7 @@ Gaussian with the hit material's σ, correlated over ``speckle_corr`` columns, a
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -42,7 +43,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..sensor import ScannerSpec
 from .materials import brdf, sample_ggx_normal
-from .raycast import SceneCaster, cast_fan, ideal_profiles, to_sensor
+from .raycast import FanHits, SceneCaster, cast_fan, ideal_profiles, to_sensor
 
 __all__ = [
     "PRESETS",
@@ -112,6 +113,7 @@ PRESETS: dict[str, ReflectionConfig] = {
 }
 
 
+@dataclass(frozen=True)
 class SimulatedScan:
     """Profiles of P poses of one scene.
 
@@ -126,11 +128,10 @@ class SimulatedScan:
     hits : FanHits
     """
 
-    def __init__(self, raw, ideal, kind, hits):
-        self.raw = raw
-        self.ideal = ideal
-        self.kind = kind
-        self.hits = hits
+    raw: np.ndarray
+    ideal: np.ndarray
+    kind: np.ndarray
+    hits: FanHits
 
 
 def _unit(v):
@@ -182,6 +183,333 @@ def select_candidates(
     return out.reshape(n_poses, n_cols)
 
 
+@dataclass(frozen=True)
+class _Lit:
+    """Per lit hit (laser hit inside the field), flattened over (pose, column)."""
+
+    pi: np.ndarray  # pose index
+    mi: np.ndarray  # column
+    tri: np.ndarray
+    surf: np.ndarray
+    p_w: np.ndarray  # (N, 3) world point
+    n_w: np.ndarray  # (N, 3) face normal
+    lay: np.ndarray  # (N, 3) lay direction
+    ks: np.ndarray  # specular weight incl. glints
+    ax: np.ndarray  # roughness along the lay
+    ay: np.ndarray  # roughness across the lay
+    f0: np.ndarray
+    falloff: np.ndarray
+    inten: np.ndarray  # peak intensity seen by the camera (after exposure)
+    diffuse: np.ndarray  # Lambertian brightness as a light source (after exposure)
+    visible: np.ndarray
+    expo: np.ndarray  # (P,) exposure
+
+
+class _Candidates:
+    """Accumulates intensity peaks (candidates) per (pose, column)."""
+
+    def __init__(self, spec: ScannerSpec, threshold: float) -> None:
+        self.spec = spec
+        self.threshold = threshold
+        self.parts: list[tuple] = []
+
+    def add(self, pose, col, xz, intensity, width, kind: int) -> None:
+        col = np.asarray(col)
+        M = self.spec.n_points
+        ok = (
+            (col >= 0)
+            & (col < M)
+            & np.isfinite(xz[:, 0])
+            & self.spec.in_field(xz[:, 0], xz[:, 1])
+            & (intensity >= self.threshold)
+        )
+        origin = np.array([0.0, self.spec.fan_origin_z])
+        self.parts.append(
+            (
+                pose[ok],
+                col[ok],
+                xz[ok],
+                intensity[ok],
+                width[ok],
+                np.full(int(ok.sum()), kind, dtype=np.int8),
+                np.linalg.norm(xz[ok] - origin, axis=1),
+            )
+        )
+
+    def arrays(self) -> list[np.ndarray]:
+        return [np.concatenate(c) for c in zip(*self.parts, strict=True)]
+
+
+def _columns(spec: ScannerSpec, xz: np.ndarray) -> np.ndarray:
+    """Nearest column of laser-plane points (N, 2); −1 for NaN."""
+    return np.rint(np.nan_to_num(spec.column_of(xz[:, 0], xz[:, 1]), nan=-1.0)).astype(np.int64)
+
+
+def _shade(caster, spec, hits: FanHits, config: ReflectionConfig, rng) -> _Lit:
+    """BRDF intensities of every lit hit, and the per-pose auto-exposure."""
+    scene = caster.scene
+    P = len(hits.tri)
+    mat = scene.material_arrays()
+    pi, mi = np.nonzero(hits.in_field)
+    tri = hits.tri[pi, mi]
+    surf = scene.face_surface[tri]
+    p_w = hits.world[pi, mi]
+    n_w = caster.normals[tri]
+    lay = scene.face_lay[tri]
+    to_laser = _unit(hits.laser[pi] - p_w)
+    to_cam = _unit(hits.camera[pi] - p_w)
+    d_laser = np.linalg.norm(hits.laser[pi] - p_w, axis=1)
+    falloff = spec.z_mid / np.maximum(d_laser, 1.0)
+    glint = _glint_mask(tri, mat["glint_density"][surf])
+    ks = np.minimum(mat["specular"][surf] * np.where(glint, mat["glint_gain"][surf], 1.0), 1.0)
+    ax = mat["roughness_along"][surf]
+    ay = mat["roughness_across"][surf]
+    f0 = mat["fresnel0"][surf]
+    cos_i = np.clip(np.sum(to_laser * n_w, axis=1), 0.0, 1.0)
+    f = brdf(to_laser, to_cam, n_w, lay, mat["albedo"][surf], ks, ay, ax, f0)
+    inten = np.pi * f * cos_i * falloff
+    diffuse = mat["albedo"][surf] * cos_i * falloff
+    visible = hits.visible[pi, mi]
+    # auto-exposure per pose on the visible primaries, with a log-normal error
+    expo = np.ones(P)
+    for p in range(P):
+        v = inten[(pi == p) & visible]
+        if len(v):
+            q = np.quantile(v, config.exposure_quantile)
+            if q > 0:
+                expo[p] = config.exposure_target / q
+    expo *= np.exp(config.exposure_jitter * rng.standard_normal(P))
+    return _Lit(
+        pi, mi, tri, surf, p_w, n_w, lay, ks, ax, ay, f0, falloff,
+        inten * expo[pi], diffuse * expo[pi], visible, expo,
+    )  # fmt: skip
+
+
+def _primaries(caster, spec, hits, lit: _Lit, config, rng, cands: _Candidates) -> None:
+    """Visible first hits with speckle and glint bias along their laser ray; random spikes."""
+    P, M = hits.tri.shape
+    mat = caster.scene.material_arrays()
+    pi, mi, sel = lit.pi, lit.mi, lit.visible
+    xz_p = hits.sensor[pi, mi][:, [0, 2]]
+    dirs2 = spec.ray_directions()[:, [0, 2]]
+    noise = rng.standard_normal((P, M))
+    if config.speckle_corr > 0:
+        noise = gaussian_filter1d(noise, config.speckle_corr, axis=1, mode="nearest")
+        # a Gaussian filter of σ columns leaves white noise with variance 1/(2√π σ)
+        noise /= np.sqrt(1.0 / (2.0 * np.sqrt(np.pi) * config.speckle_corr))
+    sigma = config.speckle_scale * mat["speckle_sigma"][lit.surf]
+    over = np.log(np.maximum(lit.inten / config.saturation, 1.0))
+    bias = np.minimum(config.glint_bias_max, config.glint_bias_gain * over)
+    bias_grid = np.zeros((P, M))
+    bias_grid[pi, mi] = bias
+    # blooming spreads the bias of a saturated peak over its neighbours (±2 columns)
+    bias_grid = np.maximum(bias_grid, gaussian_filter1d(bias_grid, 1.5, axis=1) * 2.5)
+    bias_grid = np.minimum(bias_grid, config.glint_bias_max)
+    shift = sigma * noise[pi, mi] + bias_grid[pi, mi]
+    xz_noisy = xz_p + shift[:, None] * dirs2[mi]
+    width_p = config.laser_line_width * (1.0 + over)
+    cands.add(pi[sel], mi[sel], xz_noisy[sel], lit.inten[sel], width_p[sel], 0)
+    if config.spike_rate > 0:
+        sp = sel & (rng.random(len(pi)) < config.spike_rate)
+        k = int(sp.sum())
+        lo, hi = config.spike_range
+        disp = rng.uniform(lo, hi, k) * rng.choice([-1.0, 1.0], k)
+        cands.add(
+            pi[sp],
+            mi[sp],
+            xz_p[sp] + disp[:, None] * dirs2[mi[sp]],
+            lit.inten[sp] * rng.uniform(1.0, 3.0, k) + config.threshold,
+            np.full(k, config.laser_line_width),
+            3,
+        )
+
+
+def _ghosts(caster, spec, T, hits, lit: _Lit, config, cands: _Candidates) -> None:
+    """The camera sees the stripe on B mirrored in glossy A (see the module docstring)."""
+    scene = caster.scene
+    mat = scene.material_arrays()
+    P = len(T)
+    pi, surf, p_w, n_w, visible = lit.pi, lit.surf, lit.p_w, lit.n_w, lit.visible
+    mirror = lit.ks >= config.mirror_min_specular
+    src = visible & (lit.diffuse >= config.threshold)
+    n_surf = len(scene.surface_names)
+    # A's plane per (pose, surface): mean point and mean normal of its visible hits
+    on = visible & mirror
+    cell = pi * n_surf + surf
+    nc = P * n_surf
+    cnt = np.bincount(cell[on], minlength=nc)
+    psum = np.stack([np.bincount(cell[on], p_w[on, k], minlength=nc) for k in range(3)], 1)
+    nsum = np.stack([np.bincount(cell[on], n_w[on, k], minlength=nc) for k in range(3)], 1)
+    good_plane = cnt >= 5
+    plane_pt = psum / np.maximum(cnt, 1)[:, None]
+    plane_n = _unit(nsum)
+    # A's extent along the laser line (sensor x), to prune pairs that cannot reflect via A
+    xs = hits.sensor[pi, lit.mi, 0]
+    order = np.lexsort((xs[on], cell[on]))
+    c_sorted = cell[on][order]
+    x_sorted = xs[on][order]
+    xmin = np.full(nc, np.inf)
+    xmax = np.full(nc, -np.inf)
+    if len(c_sorted):
+        firsts = np.flatnonzero(np.r_[True, c_sorted[1:] != c_sorted[:-1]])
+        lasts = np.r_[firsts[1:] - 1, len(c_sorted) - 1]
+        xmin[c_sorted[firsts]] = x_sorted[firsts]
+        xmax[c_sorted[lasts]] = x_sorted[lasts]
+    # every (source point B, mirror surface A) pair of the same pose, A ≠ B's surface
+    b_all = np.flatnonzero(src)
+    a_ids = np.unique(surf[on])
+    pairs_b = np.repeat(b_all, len(a_ids))
+    pairs_a = np.tile(a_ids, len(b_all))
+    keep = (surf[pairs_b] != pairs_a) & good_plane[pi[pairs_b] * n_surf + pairs_a]
+    g_b = pairs_b[keep]
+    g_a = pairs_a[keep]
+    g_pose = pi[g_b]
+    if len(g_b) == 0:
+        return
+    ca = g_pose * n_surf + g_a
+    pb = p_w[g_b]
+    q0 = plane_pt[ca]
+    nq = plane_n[ca]
+    cam = hits.camera[g_pose]
+    # geometric pre-check with A's mean plane: B in front of A, the camera in front of A, the
+    # reflection point inside A's extent along the line (±1 mm)
+    d_b = np.sum((pb - q0) * nq, axis=1)
+    d_c = np.sum((cam - q0) * nq, axis=1)
+    img = pb - 2.0 * d_b[:, None] * nq
+    s_q = d_c / np.maximum(d_c + d_b, 1e-9)
+    q_est = cam + s_q[:, None] * (img - cam)
+    qx = np.einsum("ni,ni->n", T[g_pose, :3, 0], q_est - T[g_pose, :3, 3])
+    pre = (d_b > 0.05) & (d_c > 0) & (qx >= xmin[ca] - 1.0) & (qx <= xmax[ca] + 1.0)
+    g_b, g_a, g_pose = g_b[pre], g_a[pre], g_pose[pre]
+    pb, q0, nq, cam = pb[pre], q0[pre], nq[pre], cam[pre]
+    ok = np.ones(len(g_b), dtype=bool)
+    for it in range(config.ghost_refine + 1):
+        img = pb - 2.0 * np.sum((pb - q0) * nq, axis=1, keepdims=True) * nq
+        dirc = _unit(img - cam)
+        gtri, gdist = caster.first_hit(cam, dirc)
+        ok = (gtri >= 0) & (gdist < np.linalg.norm(img - cam, axis=1))
+        hit_surf = np.where(gtri >= 0, scene.face_surface[np.maximum(gtri, 0)], -1)
+        ok &= hit_surf == g_a
+        q = cam + np.where(np.isfinite(gdist), gdist, 0.0)[:, None] * dirc
+        if it < config.ghost_refine:  # re-mirror across the tangent plane where the ray hit A
+            q0 = np.where(ok[:, None], q, q0)
+            nq = np.where(ok[:, None], caster.normals[np.maximum(gtri, 0)], nq)
+    idx = np.flatnonzero(ok)
+    if len(idx):
+        q = q[idx]
+        gt = gtri[idx]
+        clear = ~caster.blocked(q, pb[idx], eps=2e-3)
+        idx, q, gt = idx[clear], q[clear], gt[clear]
+    if len(idx) == 0:
+        return
+    nA = caster.normals[gt]
+    wi = _unit(pb[idx] - q)
+    wo = _unit(cam[idx] - q)
+    a_s = g_a[idx]
+    axA = mat["roughness_along"][a_s]
+    ayA = mat["roughness_across"][a_s]
+    h = _unit(wi + wo)
+    lay_q = scene.face_lay[gt]
+    t = _unit(lay_q - np.sum(lay_q * nA, 1, keepdims=True) * nA)
+    b = np.cross(nA, t)
+    ht, hb, hn = np.sum(h * t, 1), np.sum(h * b, 1), np.sum(h * nA, 1)
+    # A's GGX lobe normalised to 1 at the exact mirror direction
+    lobe = np.where(hn > 0, 1.0 / ((ht / axA) ** 2 + (hb / ayA) ** 2 + hn**2) ** 2, 0.0)
+    wh = np.clip(np.sum(wo * h, 1), 0, 1)
+    fres = mat["fresnel0"][a_s] + (1 - mat["fresnel0"][a_s]) * (1 - wh) ** 5
+    gi = config.ghost_gain * lit.diffuse[g_b[idx]] * fres * mat["specular"][a_s] * lobe
+    pose_g = g_pose[idx]
+    mirrored = pb[idx] - 2.0 * np.sum((pb[idx] - q) * nA, 1, keepdims=True) * nA
+    img_s = to_sensor(T[pose_g], mirrored[:, None])[:, 0]
+    xz_g = _triangulate(np.broadcast_to(spec.camera_center, img_s.shape), img_s)
+    width = config.laser_line_width * config.ghost_peak_width * (1 + ayA)
+    cands.add(pose_g, _columns(spec, xz_g), xz_g, gi, width, 1)
+
+
+def _bounces(caster, spec, T, hits, lit: _Lit, config, rng, cands: _Candidates) -> None:
+    """Out-of-plane secondary spots: the laser reflected off a glossy hit (a GGX microfacet)."""
+    scene = caster.scene
+    mat = scene.material_arrays()
+    mirror = lit.ks >= config.mirror_min_specular
+    if not np.any(mirror):
+        return
+    bi = np.flatnonzero(mirror)
+    n_w, pi, mi = lit.n_w, lit.pi, lit.mi
+    d_in = hits.laser_dir[pi[bi], mi[bi]]
+    m = sample_ggx_normal(n_w[bi], lit.lay[bi], lit.ay[bi], lit.ax[bi], rng)
+    r = d_in - 2.0 * np.sum(d_in * m, 1, keepdims=True) * m
+    up = np.sum(r * n_w[bi], 1) > 1e-3
+    bi, r = bi[up], r[up]
+    if len(bi) == 0:
+        return
+    start = lit.p_w[bi] + 2e-3 * r
+    s_tri, s_dist = caster.first_hit(start, r)
+    hit2 = s_tri >= 0
+    bi, r, s_tri, s_dist, start = bi[hit2], r[hit2], s_tri[hit2], s_dist[hit2], start[hit2]
+    if len(bi) == 0:
+        return
+    s_pt = start + s_dist[:, None] * r
+    pose_b = pi[bi]
+    seen = ~caster.blocked(s_pt, hits.camera[pose_b], eps=2e-3)
+    bi, r, s_tri, s_dist, s_pt, pose_b = (
+        bi[seen], r[seen], s_tri[seen], s_dist[seen], s_pt[seen], pose_b[seen],
+    )  # fmt: skip
+    if len(bi) == 0:
+        return
+    sB = scene.face_surface[s_tri]
+    nB = caster.normals[s_tri]
+    cosB = np.clip(-np.sum(r * nB, 1), 0, 1)
+    cosI = np.clip(np.sum(-hits.laser_dir[pi[bi], mi[bi]] * n_w[bi], 1), 0, 1)
+    f0 = lit.f0[bi]
+    fres = f0 + (1 - f0) * (1 - cosI) ** 5
+    # the reflected beam spreads over the lobe: the spot's brightness falls with distance
+    spread = config.laser_line_width / (
+        config.laser_line_width + s_dist * (lit.ax[bi] + lit.ay[bi])
+    )
+    ib = (
+        config.bounce_gain * lit.expo[pose_b] * lit.ks[bi] * fres
+        * mat["albedo"][sB] * cosB * spread * lit.falloff[bi]
+    )  # fmt: skip
+    s_s = to_sensor(T[pose_b], s_pt[:, None])[:, 0]
+    xz_b = _triangulate(np.broadcast_to(spec.camera_center, s_s.shape), s_s)
+    cands.add(pose_b, _columns(spec, xz_b), xz_b, ib, np.full(len(bi), config.laser_line_width), 2)
+
+
+def _select(cands: _Candidates, config: ReflectionConfig, P: int, M: int):
+    """One peak per column by the selection mode → raw (P, M, 2), kind (P, M)."""
+    pose_c, col_c, xz_c, int_c, w_c, kind_c, dist_c = cands.arrays()
+    clipped = np.minimum(int_c, config.saturation)
+    if config.selection == "max_intensity":
+        key = clipped + 1e-6 * int_c  # saturated peaks tie; the brighter raw signal wins
+    elif config.selection == "first":
+        key = -dist_c
+    elif config.selection == "last":
+        key = dist_c
+    else:
+        key = clipped * w_c
+    win = select_candidates(pose_c, col_c, key, P, M)
+    raw = np.full((P, M, 2), np.nan)
+    kind = np.full((P, M), -1, dtype=np.int8)
+    has = win >= 0
+    raw[has] = xz_c[win[has]]
+    kind[has] = kind_c[win[has]]
+    return raw, kind
+
+
+def _dropouts(raw, kind, config: ReflectionConfig, rng) -> None:
+    """Random single dropouts and runs, in place."""
+    P, M = kind.shape
+    drop = rng.random((P, M)) < config.dropout_rate
+    n_runs = rng.poisson(config.dropout_run_rate, P)
+    for p in range(P):
+        for _ in range(n_runs[p]):
+            length = int(rng.integers(1, config.dropout_run_max + 1))
+            start = int(rng.integers(0, M))
+            drop[p, start : start + length] = True
+    raw[drop] = np.nan
+    kind[drop] = -1
+
+
 def render_profiles(
     caster: SceneCaster,
     spec: ScannerSpec,
@@ -207,289 +535,17 @@ def render_profiles(
     T = np.asarray(T_world_sensor, float)
     T = T[None] if T.ndim == 2 else T
     P, M = len(T), spec.n_points
-    scene = caster.scene
     hits = cast_fan(caster, spec, T)
     ideal = ideal_profiles(hits)
-    mat = scene.material_arrays()
-    lit = hits.in_field  # laser reaches it (in the field); the camera may or may not see it
-    pi, mi = np.nonzero(lit)
-    tri = hits.tri[pi, mi]
-    surf = scene.face_surface[tri]
-    p_w = hits.world[pi, mi]
-    n_w = caster.normals[tri]
-    lay = scene.face_lay[tri]
-    to_laser = _unit(hits.laser[pi] - p_w)
-    to_cam = _unit(hits.camera[pi] - p_w)
-    d_laser = np.linalg.norm(hits.laser[pi] - p_w, axis=1)
-    falloff = spec.z_mid / np.maximum(d_laser, 1.0)
-    ks = mat["specular"][surf] * np.where(
-        _glint_mask(tri, mat["glint_density"][surf]), mat["glint_gain"][surf], 1.0
-    )
-    ks = np.minimum(ks, 1.0)
-    ax = mat["roughness_along"][surf]
-    ay = mat["roughness_across"][surf]
-    f0 = mat["fresnel0"][surf]
-    cos_i = np.clip(np.sum(to_laser * n_w, axis=1), 0.0, 1.0)
-    f = brdf(to_laser, to_cam, n_w, lay, mat["albedo"][surf], ks, ay, ax, f0)
-    inten = np.pi * f * cos_i * falloff
-    diffuse = mat["albedo"][surf] * cos_i * falloff  # brightness as a light source for ghosts
-    visible = hits.visible[pi, mi]
-    # auto-exposure per pose on the visible primaries, with a log-normal error
-    expo = np.ones(P)
-    for p in range(P):
-        v = inten[(pi == p) & visible]
-        if len(v):
-            q = np.quantile(v, config.exposure_quantile)
-            if q > 0:
-                expo[p] = config.exposure_target / q
-    expo *= np.exp(config.exposure_jitter * rng.standard_normal(P))
-    inten *= expo[pi]
-    diffuse *= expo[pi]
-
-    cand_pose, cand_col, cand_xz, cand_int, cand_w, cand_kind, cand_dist = (
-        [],
-        [],
-        [],
-        [],
-        [],
-        [],
-        [],
-    )
-
-    def add(pose, col, xz, intensity, width, kind):
-        col = np.asarray(col)
-        ok = (
-            (col >= 0)
-            & (col < M)
-            & np.isfinite(xz[:, 0])
-            & spec.in_field(xz[:, 0], xz[:, 1])
-            & (intensity >= config.threshold)
-        )
-        cand_pose.append(pose[ok])
-        cand_col.append(col[ok])
-        cand_xz.append(xz[ok])
-        cand_int.append(intensity[ok])
-        cand_w.append(width[ok])
-        cand_kind.append(np.full(int(ok.sum()), kind, dtype=np.int8))
-        origin = np.array([0.0, spec.fan_origin_z])
-        cand_dist.append(np.linalg.norm(xz[ok] - origin, axis=1))
-
-    # 1. primaries (visible), with speckle and glint bias applied on their laser ray
-    sel = visible
-    xz_p = hits.sensor[pi, mi][:, [0, 2]]
-    dirs2 = spec.ray_directions()[:, [0, 2]]
-    noise = rng.standard_normal((P, M))
-    if config.speckle_corr > 0:
-        noise = gaussian_filter1d(noise, config.speckle_corr, axis=1, mode="nearest")
-        noise /= np.sqrt(1.0 / (2.0 * np.sqrt(np.pi) * config.speckle_corr))
-    sigma = config.speckle_scale * mat["speckle_sigma"][surf]
-    over = np.log(np.maximum(inten / config.saturation, 1.0))
-    bias = np.minimum(config.glint_bias_max, config.glint_bias_gain * over)
-    bias_grid = np.zeros((P, M))
-    bias_grid[pi, mi] = bias
-    bias_grid = np.maximum(bias_grid, gaussian_filter1d(bias_grid, 1.5, axis=1) * 2.5)
-    bias_grid = np.minimum(bias_grid, config.glint_bias_max)
-    shift = sigma * noise[pi, mi] + bias_grid[pi, mi]
-    xz_noisy = xz_p + shift[:, None] * dirs2[mi]
-    width_p = config.laser_line_width * (1.0 + over)
-    add(pi[sel], mi[sel], xz_noisy[sel], inten[sel], width_p[sel], 0)
-
-    # spikes: extra bright candidates displaced along the laser ray
-    if config.spike_rate > 0:
-        sp = sel & (rng.random(len(pi)) < config.spike_rate)
-        k = int(sp.sum())
-        lo, hi = config.spike_range
-        disp = rng.uniform(lo, hi, k) * rng.choice([-1.0, 1.0], k)
-        add(
-            pi[sp],
-            mi[sp],
-            xz_p[sp] + disp[:, None] * dirs2[mi[sp]],
-            inten[sp] * rng.uniform(1.0, 3.0, k) + config.threshold,
-            np.full(k, config.laser_line_width),
-            3,
-        )
-
-    cam_w = hits.camera
-    mirror = ks >= config.mirror_min_specular
-    # 2. ghosts: stripe on B mirrored in glossy A
-    if config.ghosts and config.ghost_gain > 0 and np.any(mirror & visible):
-        src = visible & (diffuse >= config.threshold)
-        n_surf = len(scene.surface_names)
-        # A's plane per (pose, surface): mean point and mean normal of its visible hits
-        on = visible & mirror
-        cell = pi * n_surf + surf
-        nc = P * n_surf
-        cnt = np.bincount(cell[on], minlength=nc)
-        psum = np.stack([np.bincount(cell[on], p_w[on, k], minlength=nc) for k in range(3)], 1)
-        nsum = np.stack([np.bincount(cell[on], n_w[on, k], minlength=nc) for k in range(3)], 1)
-        good_plane = cnt >= 5
-        plane_pt = psum / np.maximum(cnt, 1)[:, None]
-        plane_n = _unit(nsum)
-        # A's extent along the laser line (sensor x), to prune pairs that cannot reflect via A
-        xs = hits.sensor[pi, mi, 0]
-        order = np.lexsort((xs[on], cell[on]))
-        c_sorted = cell[on][order]
-        x_sorted = xs[on][order]
-        xmin = np.full(nc, np.inf)
-        xmax = np.full(nc, -np.inf)
-        if len(c_sorted):
-            firsts = np.flatnonzero(np.r_[True, c_sorted[1:] != c_sorted[:-1]])
-            lasts = np.r_[firsts[1:] - 1, len(c_sorted) - 1]
-            xmin[c_sorted[firsts]] = x_sorted[firsts]
-            xmax[c_sorted[lasts]] = x_sorted[lasts]
-        # every (source point B, mirror surface A) pair of the same pose, A ≠ B's surface
-        b_all = np.flatnonzero(src)
-        a_ids = np.unique(surf[on])
-        pairs_b = np.repeat(b_all, len(a_ids))
-        pairs_a = np.tile(a_ids, len(b_all))
-        keep = (surf[pairs_b] != pairs_a) & good_plane[pi[pairs_b] * n_surf + pairs_a]
-        g_b = pairs_b[keep]
-        g_a = pairs_a[keep]
-        g_pose = pi[g_b]
-        if len(g_b):
-            ca = g_pose * n_surf + g_a
-            pb = p_w[g_b]
-            q0 = plane_pt[ca]
-            nq = plane_n[ca]
-            cam = cam_w[g_pose]
-            # geometric pre-check with A's mean plane: B in front of A, the camera in front of A,
-            # the reflection point inside A's extent along the line (±1 mm)
-            d_b = np.sum((pb - q0) * nq, axis=1)
-            d_c = np.sum((cam - q0) * nq, axis=1)
-            img = pb - 2.0 * d_b[:, None] * nq
-            s_q = d_c / np.maximum(d_c + d_b, 1e-9)
-            q_est = cam + s_q[:, None] * (img - cam)
-            qx = np.einsum("ni,ni->n", T[g_pose, :3, 0], q_est - T[g_pose, :3, 3])
-            pre = (d_b > 0.05) & (d_c > 0) & (qx >= xmin[ca] - 1.0) & (qx <= xmax[ca] + 1.0)
-            g_b, g_a, g_pose = g_b[pre], g_a[pre], g_pose[pre]
-            pb, q0, nq, cam = pb[pre], q0[pre], nq[pre], cam[pre]
-            ok = np.ones(len(g_b), dtype=bool)
-            for it in range(config.ghost_refine + 1):
-                img = pb - 2.0 * np.sum((pb - q0) * nq, axis=1, keepdims=True) * nq
-                dirc = _unit(img - cam)
-                gtri, gdist = caster.first_hit(cam, dirc)
-                ok = (gtri >= 0) & (gdist < np.linalg.norm(img - cam, axis=1))
-                hit_surf = np.where(gtri >= 0, scene.face_surface[np.maximum(gtri, 0)], -1)
-                ok &= hit_surf == g_a
-                q = cam + np.where(np.isfinite(gdist), gdist, 0.0)[:, None] * dirc
-                if it < config.ghost_refine:
-                    q0 = np.where(ok[:, None], q, q0)
-                    nq = np.where(ok[:, None], caster.normals[np.maximum(gtri, 0)], nq)
-            idx = np.flatnonzero(ok)
-            if len(idx):
-                q = q[idx]
-                gt = gtri[idx]
-                clear = ~caster.blocked(q, pb[idx], eps=2e-3)
-                idx, q, gt = idx[clear], q[clear], gt[clear]
-            if len(idx):
-                nA = caster.normals[gt]
-                wi = _unit(pb[idx] - q)
-                wo = _unit(cam[idx] - q)
-                a_s = g_a[idx]
-                axA = mat["roughness_along"][a_s]
-                ayA = mat["roughness_across"][a_s]
-                h = _unit(wi + wo)
-                lay_q = scene.face_lay[gt]
-                t = _unit(lay_q - np.sum(lay_q * nA, 1, keepdims=True) * nA)
-                b = np.cross(nA, t)
-                ht, hb, hn = np.sum(h * t, 1), np.sum(h * b, 1), np.sum(h * nA, 1)
-                lobe = np.where(hn > 0, 1.0 / ((ht / axA) ** 2 + (hb / ayA) ** 2 + hn**2) ** 2, 0.0)
-                wh = np.clip(np.sum(wo * h, 1), 0, 1)
-                fres = mat["fresnel0"][a_s] + (1 - mat["fresnel0"][a_s]) * (1 - wh) ** 5
-                gi = config.ghost_gain * diffuse[g_b[idx]] * fres * mat["specular"][a_s] * lobe
-                pose_g = g_pose[idx]
-                img_s = to_sensor(
-                    T[pose_g],
-                    (pb[idx] - 2.0 * np.sum((pb[idx] - q) * nA, 1, keepdims=True) * nA)[:, None],
-                )[:, 0]
-                cam_s = np.broadcast_to(spec.camera_center, img_s.shape)
-                xz_g = _triangulate(cam_s, img_s)
-                col = np.rint(
-                    np.nan_to_num(spec.column_of(xz_g[:, 0], xz_g[:, 1]), nan=-1.0)
-                ).astype(np.int64)
-                width = config.laser_line_width * config.ghost_peak_width * (1 + ayA)
-                add(pose_g, col, xz_g, gi, width, 1)
-
-    # 3. out-of-plane secondary bounces off glossy surfaces
-    if config.bounces and config.bounce_gain > 0 and np.any(mirror):
-        bi = np.flatnonzero(mirror)
-        d_in = hits.laser_dir[pi[bi], mi[bi]]
-        m = sample_ggx_normal(n_w[bi], lay[bi], ay[bi], ax[bi], rng)
-        r = d_in - 2.0 * np.sum(d_in * m, 1, keepdims=True) * m
-        up = np.sum(r * n_w[bi], 1) > 1e-3
-        bi, r = bi[up], r[up]
-        if len(bi):
-            start = p_w[bi] + 2e-3 * r
-            s_tri, s_dist = caster.first_hit(start, r)
-            hit2 = s_tri >= 0
-            bi, r, s_tri, s_dist = bi[hit2], r[hit2], s_tri[hit2], s_dist[hit2]
-            start = start[hit2]
-            if len(bi):
-                s_pt = start + s_dist[:, None] * r
-                pose_b = pi[bi]
-                seen = ~caster.blocked(s_pt, cam_w[pose_b], eps=2e-3)
-                bi, r, s_tri, s_dist, s_pt, pose_b = (
-                    bi[seen],
-                    r[seen],
-                    s_tri[seen],
-                    s_dist[seen],
-                    s_pt[seen],
-                    pose_b[seen],
-                )
-                if len(bi):
-                    sB = scene.face_surface[s_tri]
-                    nB = caster.normals[s_tri]
-                    cosB = np.clip(-np.sum(r * nB, 1), 0, 1)
-                    cosI = np.clip(np.sum(-hits.laser_dir[pi[bi], mi[bi]] * n_w[bi], 1), 0, 1)
-                    wh = cosI
-                    fres = f0[bi] + (1 - f0[bi]) * (1 - wh) ** 5
-                    spread = config.laser_line_width / (
-                        config.laser_line_width + s_dist * (ax[bi] + ay[bi])
-                    )
-                    ib = (
-                        config.bounce_gain * expo[pose_b] * ks[bi] * fres
-                        * mat["albedo"][sB] * cosB * spread * falloff[bi]
-                    )  # fmt: skip
-                    s_s = to_sensor(T[pose_b], s_pt[:, None])[:, 0]
-                    cam_s = np.broadcast_to(spec.camera_center, s_s.shape)
-                    xz_b = _triangulate(cam_s, s_s)
-                    col = np.rint(
-                        np.nan_to_num(spec.column_of(xz_b[:, 0], xz_b[:, 1]), nan=-1.0)
-                    ).astype(np.int64)
-                    add(pose_b, col, xz_b, ib, np.full(len(bi), config.laser_line_width), 2)
-
-    pose_c = np.concatenate(cand_pose)
-    col_c = np.concatenate(cand_col)
-    xz_c = np.concatenate(cand_xz)
-    int_c = np.concatenate(cand_int)
-    w_c = np.concatenate(cand_w)
-    kind_c = np.concatenate(cand_kind)
-    dist_c = np.concatenate(cand_dist)
-    clipped = np.minimum(int_c, config.saturation)
-    if config.selection == "max_intensity":
-        key = clipped + 1e-6 * int_c  # saturated peaks tie; the brighter raw signal wins
-    elif config.selection == "first":
-        key = -dist_c
-    elif config.selection == "last":
-        key = dist_c
-    else:
-        key = clipped * w_c
-    win = select_candidates(pose_c, col_c, key, P, M)
-    raw = np.full((P, M, 2), np.nan)
-    kind = np.full((P, M), -1, dtype=np.int8)
-    has = win >= 0
-    raw[has] = xz_c[win[has]]
-    kind[has] = kind_c[win[has]]
-    # random dropouts: single points and runs
-    drop = rng.random((P, M)) < config.dropout_rate
-    n_runs = rng.poisson(config.dropout_run_rate, P)
-    for p in range(P):
-        for _ in range(n_runs[p]):
-            length = int(rng.integers(1, config.dropout_run_max + 1))
-            start = int(rng.integers(0, M))
-            drop[p, start : start + length] = True
-    raw[drop] = np.nan
-    kind[drop] = -1
+    lit = _shade(caster, spec, hits, config, rng)
+    cands = _Candidates(spec, config.threshold)
+    _primaries(caster, spec, hits, lit, config, rng, cands)
+    if config.ghosts and config.ghost_gain > 0:
+        _ghosts(caster, spec, T, hits, lit, config, cands)
+    if config.bounces and config.bounce_gain > 0:
+        _bounces(caster, spec, T, hits, lit, config, rng, cands)
+    raw, kind = _select(cands, config, P, M)
+    _dropouts(raw, kind, config, rng)
     if config.quantise:
         raw = spec.quantise(raw)
     return SimulatedScan(raw=raw, ideal=ideal, kind=kind, hits=hits)
