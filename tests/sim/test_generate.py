@@ -109,6 +109,10 @@ def test_cli_simulate_info_show(tmp_path):
         ["simulate", "--groove", "vgroove", "--n", "5", "--out", str(out), "--config", str(cfg)],
     )
     assert res.exit_code == 0, res.output
+    again = ["simulate", "--groove", "vgroove", "--n", "5", "--out", str(out), "--config", str(cfg)]
+    mtime = out.stat().st_mtime_ns
+    assert r.invoke(app, again).exit_code == 0  # the same run again: up to date
+    assert out.stat().st_mtime_ns == mtime
     res = r.invoke(app, ["info", str(out)])
     assert res.exit_code == 0 and "5 profiles" in res.output
     fig = tmp_path / "f.png"
@@ -117,7 +121,7 @@ def test_cli_simulate_info_show(tmp_path):
     for args in (
         ["show", str(out), "--index", "9", "--out", str(fig)],
         ["info", str(tmp_path / "missing.h5")],
-        ["simulate", "--n", "5", "--out", str(out)],  # exists
+        ["simulate", "--n", "6", "--out", str(out)],  # exists, made with other arguments
         ["simulate", "--n", "5", "--out", str(tmp_path / "y.h5"), "--distribution", "nope"],
         ["simulate", "--n", "5", "--out", str(tmp_path / "y.h5"), "--scan", "sector"],
     ):

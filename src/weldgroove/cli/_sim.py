@@ -68,6 +68,7 @@ def simulate(
             cfg = load_config(distribution, config, preset, overrides)
         except ConfigError as exc:
             raise UserError(str(exc)) from None
+        before = out.stat().st_mtime_ns if out.exists() else None
         with Progress(
             "[progress.description]{task.description}",
             BarColumn(),
@@ -93,7 +94,10 @@ def simulate(
                 )
             except (GenerationError, ValueError) as exc:
                 raise UserError(str(exc)) from None
-        typer.echo(f"wrote {n} profiles to {path}")
+        if before is not None and path.stat().st_mtime_ns == before:
+            typer.echo(f"{path} is up to date (same arguments); --overwrite regenerates it")
+        else:
+            typer.echo(f"wrote {n} profiles to {path}")
 
 
 def _load(path: Path, indices=None):

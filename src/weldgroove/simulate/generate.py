@@ -423,16 +423,29 @@ def generate_dataset(
     keep_parts : bool
         Keep the shard folder after assembly.
     overwrite : bool
-        Replace an existing ``out`` (otherwise an existing file is an error).
+        Replace an existing ``out``. Without it, an existing file made by the same arguments is
+        up to date (returned as is) and any other existing file is an error.
 
     Returns
     -------
     Path of the written file.
     """
     out = Path(out)
-    if out.exists() and not overwrite:
-        raise GenerationError(f"{out} exists; pass overwrite=True (--overwrite) to replace it")
     plan = make_plan(config, n, scan, seed)
+    if out.exists() and not overwrite:
+        # the same run again is up to date (like make); anything else needs --overwrite
+        want = json.loads(json.dumps(_file_config(config, seed, plan), sort_keys=True))
+        try:
+            have = read_attrs(out)["config"]
+        except DatasetError:
+            have = None
+        if have == want:
+            if progress:
+                progress(n, n)
+            return out
+        raise GenerationError(
+            f"{out} exists and was made with other arguments; pass --overwrite to replace it"
+        )
     parts_dir = out.with_name(out.name + ".parts")
     fp = _fingerprint(config, seed, plan)
     manifest = parts_dir / "manifest.json"
