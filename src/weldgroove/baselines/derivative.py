@@ -9,7 +9,6 @@ wraps it behind the common extractor interface and adds the evidence a status ne
 
 from __future__ import annotations
 
-import itertools
 import time
 from dataclasses import dataclass
 
@@ -41,8 +40,10 @@ class DerivativeParams:
     min_bead, max_bead : float
         Arc-length range between the two T-joint bead toes, mm.
     rms_ok_max : float
-        Profile points between P1 and the last corner farther (rms) than this from the corner
-        polyline give ``low_confidence``, mm.
+        Profile points along the groove sides (the inner 80 % of P1–P2, and of P4–P5 for a
+        V-groove) farther (rms) than this from the corner-to-corner line give
+        ``low_confidence``, mm. Flame-cut or ground bevels are wavy by up to ±0.25 mm, which alone
+        gives an rms near 0.18 mm; a corner misplaced by 1 mm tilts the line by more.
     tau_snap : float
         A point farther than this from every profile point gives ``low_confidence``, mm.
     """
@@ -54,7 +55,7 @@ class DerivativeParams:
     wall_fit_length: float = 8.0
     min_bead: float = 1.5
     max_bead: float = 25.0
-    rms_ok_max: float = 0.1
+    rms_ok_max: float = 0.25
     tau_snap: float = 1.0
 
     def __post_init__(self) -> None:
@@ -80,9 +81,9 @@ class DerivativeExtractor:
     Deterministic (no randomness). ``noise_mask`` is all False: the detector flags no points.
     Status: ``invalid_input`` / ``too_few_points`` from the input; ``no_groove`` when no corner
     pattern is found; ``low_confidence`` when a point is missing, the corners are out of template
-    order in x, a corner is farther than ``tau_snap`` from the data, or the points between the
-    first and last corner deviate from the corner polyline by more than ``rms_ok_max`` (rms);
-    ``ok`` otherwise. ``rms_mm`` is that rms.
+    order in x, a corner is farther than ``tau_snap`` from the data, or the points along the
+    groove sides deviate from the corner-to-corner lines by more than ``rms_ok_max`` (rms; a
+    misplaced corner tilts the line); ``ok`` otherwise. ``rms_mm`` is that rms.
 
     Examples
     --------
@@ -173,28 +174,32 @@ class DerivativeExtractor:
                 + ", ".join(n for n, f in zip(names, finite, strict=True) if not f)
             )
         tjoint = self.groove.name == "tjoint"
-        # the corner polyline between the first and the last profile corner
+        # The straight sides between corners (bevels; the bead may be a convex arc, so it is not
+        # judged): rms distance of the points that project onto the inner 80 % of each side.
         order = [0, 1, 3] if tjoint else [0, 1, 3, 4]
-        seg_names = ("bevel", "bead") if tjoint else ("left_bevel", "bead", "right_bevel")
+        sides = ((0, 1, "bevel"),) if tjoint else ((0, 1, "left_bevel"), (3, 4, "right_bevel"))
         rms, seg_rms = np.nan, {}
         if finite[order].all():
-            c = pts[order]
-            if np.any(np.diff(c[:, 0]) < -0.3):
+            if np.any(np.diff(pts[order, 0]) < -0.3):
                 msgs.append("corners not in template order along x")
-            lo, hi = c[0, 0], c[-1, 0]
-            inner = data[(data[:, 0] >= lo) & (data[:, 0] <= hi)]
-            if len(inner):
-                d = np.stack(
-                    [point_segment_distance(inner, a, b) for a, b in itertools.pairwise(c)], axis=1
-                )
-                k = np.argmin(d, axis=1)
-                dmin = d[np.arange(len(inner)), k]
-                rms = float(np.sqrt(np.mean(dmin**2)))
-                for i, name in enumerate(seg_names):
-                    sel = k == i
-                    seg_rms[name] = float(np.sqrt(np.mean(dmin[sel] ** 2))) if sel.any() else np.nan
+            dists = []
+            for i, j, name in sides:
+                a, b = pts[i], pts[j]
+                ab = b - a
+                den = float(ab @ ab)
+                if den <= 0:
+                    continue
+                t = (data - a) @ ab / den
+                near = data[(t > 0.1) & (t < 0.9)]
+                d = point_segment_distance(near, a, b) if len(near) else np.zeros(0)
+                d = d[d < 3.0]  # the side's own points, not the far wall across the groove
+                seg_rms[name] = float(np.sqrt(np.mean(d**2))) if len(d) else np.nan
+                dists.append(d)
+            alld = np.concatenate(dists) if dists else np.zeros(0)
+            if len(alld):
+                rms = float(np.sqrt(np.mean(alld**2)))
                 if rms > self.params.rms_ok_max:
-                    msgs.append(f"corner polyline rms {rms:.3f} mm > {self.params.rms_ok_max} mm")
+                    msgs.append(f"side rms {rms:.3f} mm > {self.params.rms_ok_max} mm")
         snap = np.array(
             [np.linalg.norm(data - q, axis=1).min() if np.isfinite(q).all() else 0.0 for q in pts]
         )
