@@ -175,7 +175,8 @@ class DerivativeExtractor:
             )
         tjoint = self.groove.name == "tjoint"
         # The straight sides between corners (bevels; the bead may be a convex arc, so it is not
-        # judged): rms distance of the points that project onto the inner 80 % of each side.
+        # judged): rms distance of the profile points between the two corners that project onto
+        # the inner 80 % of the side.
         order = [0, 1, 3] if tjoint else [0, 1, 3, 4]
         sides = ((0, 1, "bevel"),) if tjoint else ((0, 1, "left_bevel"), (3, 4, "right_bevel"))
         rms, seg_rms = np.nan, {}
@@ -189,10 +190,13 @@ class DerivativeExtractor:
                 den = float(ab @ ab)
                 if den <= 0:
                     continue
-                t = (data - a) @ ab / den
-                near = data[(t > 0.1) & (t < 0.9)]
+                # the side's own points: between its corners in profile order
+                ka = int(np.argmin(np.linalg.norm(data - a, axis=1)))
+                kb = int(np.argmin(np.linalg.norm(data - b, axis=1)))
+                own = data[min(ka, kb) : max(ka, kb) + 1]
+                t = (own - a) @ ab / den
+                near = own[(t > 0.1) & (t < 0.9)]
                 d = point_segment_distance(near, a, b) if len(near) else np.zeros(0)
-                d = d[d < 3.0]  # the side's own points, not the far wall across the groove
                 seg_rms[name] = float(np.sqrt(np.mean(d**2))) if len(d) else np.nan
                 dists.append(d)
             alld = np.concatenate(dists) if dists else np.zeros(0)
