@@ -467,6 +467,9 @@ def generate_dataset(
         tmp.write_text(json.dumps({"fingerprint": fp, "n": n, "seed": seed, "shards": n_shards}))
         os.replace(tmp, manifest)
     shard_path = [parts_dir / f"part-{s:05d}.h5" for s in range(n_shards)]
+    # temporary files of shards that an interrupted run never finished
+    for stale in parts_dir.glob(".part-*.tmp"):
+        stale.unlink(missing_ok=True)
     todo = []
     done_rows = 0
     for s in range(n_shards):
