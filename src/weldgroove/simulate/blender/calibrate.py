@@ -253,8 +253,10 @@ def frame_stats(
     Returns
     -------
     dict
-        ``n_ideal``, ``n_invalid``, ``n_ghost``, ``n_far``, ``n_valid``, ``abs_err`` per surface (list of arrays of the
-        non-ghost |error|), ``corner_err`` (K lists of signed normal errors).
+        ``n_ideal``, ``n_invalid``, ``n_ghost``, ``n_far``, ``n_valid``, ``abs_err`` per surface
+        (list of arrays of the non-ghost |error|), ``off_surface`` / ``valid_surface`` (ghost and
+        valid counts per surface), ``corner_err`` (K arrays of signed normal errors, + = away from
+        the sensor).
     """
     ok_i = np.all(np.isfinite(ideal), axis=1)
     ok_r = np.all(np.isfinite(raw), axis=1)
@@ -265,6 +267,8 @@ def frame_stats(
     n = _normals(ideal)
     signed = np.sum((raw - ideal) * n, axis=1)
     abs_err = [err[good & (surface == s)] for s in range(n_surfaces)]
+    off_surf = [int((ghost & (surface == s)).sum()) for s in range(n_surfaces)]
+    valid_surf = [int((both & (surface == s)).sum()) for s in range(n_surfaces)]
     corner = []
     for g in gt:
         if not np.all(np.isfinite(g)):
@@ -279,6 +283,8 @@ def frame_stats(
         "n_far": int((both & (err > far_mm)).sum()),
         "n_valid": int(both.sum()),
         "abs_err": abs_err,
+        "off_surface": off_surf,
+        "valid_surface": valid_surf,
         "corner_err": corner,
     }
 
@@ -294,6 +300,11 @@ def _aggregate(stats: list[dict], n_surfaces: int, k: int) -> dict:
         "ghost_fraction": sum(s["n_ghost"] for s in stats) / max(n_valid, 1),
         "far_fraction": sum(s["n_far"] for s in stats) / max(n_valid, 1),
         "frames_with_ghosts": float(ghost_frames),
+        "off_by_surface": [
+            sum(s["off_surface"][i] for s in stats)
+            / max(sum(s["valid_surface"][i] for s in stats), 1)
+            for i in range(n_surfaces)
+        ],
         "median_abs_err": [float(np.median(a)) if a.size else float("nan") for a in surf],
         "p95_abs_err": [float(np.percentile(a, 95)) if a.size else float("nan") for a in surf],
         "corner_bias": [float(np.median(c)) if c.size else float("nan") for c in corner],
@@ -653,6 +664,9 @@ def main(argv: list[str] | None = None) -> int:
     from ...grooves import get_groove
 
     print(_table(res, get_groove("tjoint").point_names))
+    print("\noff > 0.5 mm by surface (" + ", ".join(res["surfaces"]) + "):")
+    for name, r in res["rows"].items():
+        print(f"  {name}: " + ", ".join(f"{100 * v:.2f} %" for v in r["off_by_surface"]))
     if a.figure:
         _figure(res, a.figure)
     if a.render_figure:
