@@ -4,14 +4,19 @@ A T-joint scene is a patch of the joint around an angle φ₀: consecutive norma
 of the saddle curve, spaced ``seam_step`` mm along the seam, each sampled with the same number of
 vertices per surface and swept into grid triangulations (leg, bevel, root face, bead). The brace
 outer wall is the exact brace cylinder, meshed along its generator lines from each section's outer
-bevel edge W. Every vertex lies on its analytic surface; the chord error of the facets is below
-0.01 mm for the default spacings (leg ≤ 3.3 mm across, seam step 1 mm along; bevel 0.15 mm; bead
-arcs ≤ 0.1 mm).
+bevel edge W. Every vertex lies on its analytic surface; the facets' chord error stays below
+0.01 mm: leg samples every √(8·0.004·R/c²) mm (2–8 mm) across the seam, 1.5 mm along it; the bevel
+step adapts to its waviness (≤ 0.004 mm sag, 1 mm when flat); 32 samples on the bead arc and 10 on
+each toe fillet.
 
 ``feature_curves`` (K, S, 3) are the five feature points of every section, in world coordinates;
 :func:`ground_truth` intersects them with a pose's laser plane, which is the geometric ground truth
-in the sensor frame (exact for a tilted or rolled sensor up to the linear interpolation between
-sections, < 0.002 mm).
+in the sensor frame. P1, P2 and P4 are edges of the 3D surfaces, so their crossing with any laser
+plane is exact for a tilted or rolled sensor (up to the linear interpolation between sections,
+< 0.005 mm, tested). P3 and P5 are defined in the normal section Π (half way along the bead arc;
+the wall tangent line ∩ leg); for a laser plane tilted out of Π their crossing is the
+section-defined point, not a re-derivation inside the tilted plane (a difference of the order of
+the bead sagitta × (1 − cos tilt), < 0.01 mm for the ±5° jitter).
 """
 
 from __future__ import annotations
