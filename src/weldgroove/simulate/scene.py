@@ -15,8 +15,9 @@ in the sensor frame. P1, P2 and P4 are edges of the 3D surfaces, so their crossi
 plane is exact for a tilted or rolled sensor (up to the linear interpolation between sections,
 < 0.005 mm, tested). P3 and P5 are defined in the normal section Π (half way along the bead arc;
 the wall tangent line ∩ leg); for a laser plane tilted out of Π their crossing is the
-section-defined point, not a re-derivation inside the tilted plane (a difference of the order of
-the bead sagitta × (1 − cos tilt), < 0.01 mm for the ±5° jitter).
+section-defined point, not a re-derivation inside the tilted plane. For P5 that differs by
+≤ 0.04 mm at ±5° tilt (checked by intersecting a wall line fitted in the tilted plane with the leg
+hits).
 """
 
 from __future__ import annotations
