@@ -165,3 +165,24 @@ def test_params_defaults_and_scaling():
         RansacParams(n_iter=600)
     with pytest.raises(ValueError, match="unknown groove type"):
         RansacExtractor("butt")
+
+
+def test_mirror_option():
+    """A scanner mounted the other way round: brace on +x. With ``mirror=True`` the points come
+    out in the input's frame and the noise mask in its columns."""
+    from weldgroove.baselines import DerivativeExtractor
+    from weldgroove.baselines.synthetic import inject_spikes
+
+    g = tjoint_groove(tilt=3)
+    flip = np.array([-1.0, 1.0])
+    prof = g.scan()[::-1] * flip
+    prof, spikes = inject_spikes(prof, 3, np.random.default_rng(0), height=(3, 4))
+    truth = g.points * flip
+    r = RansacExtractor("tjoint", mirror=True).fit(prof)
+    assert r.features.status is Status.OK, r.features.message
+    assert np.linalg.norm(r.features.points - truth, axis=1).max() <= 0.05
+    assert r.features.noise_mask[spikes].all()
+    assert set(spikes) <= set(r.noise["spike"])
+    d = DerivativeExtractor("tjoint", mirror=True)(g.scan()[::-1] * flip)
+    assert np.linalg.norm(d.points - truth, axis=1).max() < 0.15
+    assert RansacExtractor("tjoint", mirror=True)(None).status is Status.INVALID_INPUT

@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -152,3 +152,27 @@ def contiguous_groups(points: np.ndarray, gap: float, reach: int = 1) -> np.ndar
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     return rank[lab]
+
+
+def mirror_profile(profile: object) -> object:
+    """A profile as a scanner mounted the other way round would report it: x → −x, columns
+    reversed (so x still increases). Anything that is not a numeric (M, 2) array is returned
+    unchanged, for the validation to report."""
+    try:
+        arr = np.asarray(profile)
+    except Exception:
+        return profile
+    if arr.ndim != 2 or arr.shape[1] != 2 or not np.issubdtype(arr.dtype, np.number):
+        return profile
+    return arr[::-1].astype(float) * np.array([-1.0, 1.0])
+
+
+def unmirror_features(res: GrooveFeatures) -> GrooveFeatures:
+    """Map a result found on :func:`mirror_profile` output back to the input's frame and columns."""
+    flip = np.array([-1.0, 1.0])
+    return replace(
+        res,
+        points=np.asarray(res.points) * flip,
+        initial=None if res.initial is None else np.asarray(res.initial) * flip,
+        noise_mask=np.asarray(res.noise_mask)[::-1].copy(),
+    )

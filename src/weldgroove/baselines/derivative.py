@@ -17,7 +17,7 @@ import numpy as np
 from ..features import GrooveFeatures, Status, failed
 from ..fit import point_segment_distance
 from ..grooves import get_groove
-from ._profile import invalid_result, validate_profile
+from ._profile import invalid_result, mirror_profile, unmirror_features, validate_profile
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,9 @@ class DerivativeExtractor:
     groove_type : str
         ``"tjoint"`` or ``"vgroove"``.
     params : DerivativeParams, optional
+    mirror : bool
+        The scanner is mounted the other way round (brace on +x); see
+        :class:`~weldgroove.baselines.RansacExtractor`.
 
     Notes
     -----
@@ -96,9 +99,15 @@ class DerivativeExtractor:
 
     method = "derivative"
 
-    def __init__(self, groove_type: str = "tjoint", params: DerivativeParams | None = None):
+    def __init__(
+        self,
+        groove_type: str = "tjoint",
+        params: DerivativeParams | None = None,
+        mirror: bool = False,
+    ):
         self.groove = get_groove(groove_type)
         self.params = params or DerivativeParams()
+        self.mirror = bool(mirror)
 
     def __repr__(self) -> str:
         return f"DerivativeExtractor(groove_type={self.groove.name!r})"
@@ -109,6 +118,11 @@ class DerivativeExtractor:
 
     def __call__(self, profile: np.ndarray) -> GrooveFeatures:
         """Feature points of one profile (M, 2); never raises on bad profile data."""
+        if self.mirror:
+            return unmirror_features(self._detect(mirror_profile(profile)))
+        return self._detect(profile)
+
+    def _detect(self, profile: np.ndarray) -> GrooveFeatures:
         from ..labels import derivative_corners
 
         t0 = time.perf_counter()

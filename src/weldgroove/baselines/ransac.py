@@ -40,7 +40,9 @@ from ._profile import (
     ValidPoints,
     contiguous_groups,
     invalid_result,
+    mirror_profile,
     stage,
+    unmirror_features,
     validate_profile,
 )
 from .segments import Segment, make_segment, merge_segments, ransac_segments
@@ -835,6 +837,10 @@ class RansacExtractor:
     spec : ScannerSpec, optional
         The scanner (its fan origin defines the line of sight of the ghost test); default
         scanCONTROL 2610-100.
+    mirror : bool
+        The scanner is mounted the other way round (brace on +x): profiles are mirrored (x → −x,
+        columns reversed) on the way in and the points, noise mask and noise indices mapped back
+        on the way out (DESIGN.md). ``RansacResult.segments`` stay in the mirrored frame.
 
     Examples
     --------
@@ -852,8 +858,10 @@ class RansacExtractor:
         seed: int = 0,
         conventional: bool = False,
         spec: ScannerSpec | None = None,
+        mirror: bool = False,
     ) -> None:
         self.groove = get_groove(groove_type)
+        self.mirror = bool(mirror)
         self.spec = spec or ScannerSpec()
         self.params = params if params is not None else RansacParams.for_spec(self.spec)
         self.seed = int(seed)
@@ -864,7 +872,7 @@ class RansacExtractor:
     def __repr__(self) -> str:
         return (
             f"RansacExtractor(groove_type={self.groove.name!r}, seed={self.seed}, "
-            f"conventional={self.conventional})"
+            f"conventional={self.conventional}, mirror={self.mirror})"
         )
 
     def __call__(self, profile: np.ndarray) -> GrooveFeatures:
@@ -878,6 +886,18 @@ class RansacExtractor:
     # ---------------------------------------------------------------------------------------
     def fit(self, profile: np.ndarray) -> RansacResult:
         """Run the parametrisation on one profile (M, 2) and return all its evidence."""
+        if not self.mirror:
+            return self._fit(profile)
+        res = self._fit(mirror_profile(profile))
+        m = res.features.noise_mask.shape[0]
+        return replace(
+            res,
+            features=unmirror_features(res.features),
+            valid_index=(m - 1 - res.valid_index)[::-1].copy(),
+            noise={k: np.sort(m - 1 - v) for k, v in res.noise.items()},
+        )
+
+    def _fit(self, profile: np.ndarray) -> RansacResult:
         t0 = time.perf_counter()
         valid, reason = validate_profile(profile)
         k = self.groove.num_points
