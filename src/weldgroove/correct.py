@@ -77,13 +77,28 @@ class CorrectionParams:
     tol_mm : float
         Convergence: stop when no corner moves more than this between iterations (1 µm).
     guard_mm : float
-        Guard band: points closer than this to a corner are not fitted (rounded toes, chamfers).
+        Initial guard band: points closer than this to a corner are not fitted (rounded toes,
+        chamfers). For three rounds each guard band is then re-measured as the distance from the
+        corner at which the profile joins the segment's fit (see ``guard_k``), so that a 1.5 mm
+        toe fillet is left out while a sharp corner keeps its points.
+    step_mm : float
+        Damping: no corner moves more than this in one round.
+    apex_mm : float
+        The bead may collapse onto the intersection of the sides (open V root: P2 = P3 = P4) only
+        when the initial P2 and P4 are closer than this.
+    guard_min_mm, guard_max_mm : float
+        Limits of the measured guard bands.
+    guard_k, guard_floor_mm : float
+        The profile has joined a fit where three consecutive points lie within
+        max(guard_k · segment rms, guard_floor_mm) of it.
     guard_frac : float
         The guard band of an inner segment is at most this fraction of its corner-to-corner length,
-        so that a narrow root bead keeps points.
+        so that a narrow root bead keeps points; the first round starts with this fraction (the
+        middle of the bead, away from both toe fillets).
     outer_window_mm : float
         Outer segments (brace wall / plate surfaces, leg) are fitted within this distance of their
-        corner only, which keeps the fit local on long or curved surfaces.
+        corner only (the T-joint leg: of the stretch P4–P5), which keeps the fit local on long or
+        curved surfaces.
     outer_span_mm : float
         Length of an outer segment that counts as fully covered (coverage 1.0).
     min_segment_points : int
@@ -95,8 +110,9 @@ class CorrectionParams:
     curve : {"auto", "line"}
         ``"auto"`` fits circles to the curved segments (T-joint leg, bead) when they fit better;
         ``"line"`` fits lines only.
-    curve_gain : float
-        A circle replaces the line when its RMS is below ``curve_gain`` times the line's RMS ...
+    curve_f : float
+        A circle replaces the line when the F statistic of its extra parameter,
+        (SSR_line − SSR_circle)·(n − 3)/SSR_circle, exceeds this ...
     curve_min_rms_mm : float
         ... and the line's RMS exceeds this (a straight segment stays a line).
     min_radius_mm, max_radius_mm : float
@@ -118,14 +134,14 @@ class CorrectionParams:
     max_iter: int = 10
     tol_mm: float = 1e-3
     guard_mm: float = 1.0
-    guard_frac: float = 0.25
-    outer_window_mm: float = 30.0
+    guard_frac: float = 0.3
+    outer_window_mm: float = 20.0
     outer_span_mm: float = 5.0
     min_segment_points: int = 5
     trim_k: float = 3.0
     trim_floor_mm: float = 0.06
     curve: str = "auto"
-    curve_gain: float = 0.7
+    curve_f: float = 10.0
     curve_min_rms_mm: float = 0.012
     min_radius_mm: float = 1.0
     max_radius_mm: float = 1.0e4
@@ -133,8 +149,14 @@ class CorrectionParams:
     noise_mm: float = 0.3
     noise_k: float = 5.0
     max_shift_mm: float = 3.0
-    snap_mm: float = 2.0
+    snap_mm: float = 3.0
     coverage_gap_mm: float = 1.0
+    guard_min_mm: float = 0.4
+    guard_max_mm: float = 3.0
+    guard_k: float = 4.0
+    guard_floor_mm: float = 0.03
+    step_mm: float = 1.0
+    apex_mm: float = 1.5
 
     def __post_init__(self) -> None:
         if self.max_iter < 1:
@@ -182,7 +204,7 @@ class CorrectionParams:
                 self.trim_k,
                 self.trim_floor_mm,
                 1.0 if self.curve == "auto" else 0.0,
-                self.curve_gain,
+                self.curve_f,
                 self.curve_min_rms_mm,
                 self.min_radius_mm,
                 self.max_radius_mm,
@@ -192,6 +214,12 @@ class CorrectionParams:
                 self.max_shift_mm,
                 self.snap_mm,
                 self.coverage_gap_mm,
+                self.guard_min_mm,
+                self.guard_max_mm,
+                self.guard_k,
+                self.guard_floor_mm,
+                self.step_mm,
+                self.apex_mm,
             ],
             dtype=np.float64,
         )
@@ -244,6 +272,9 @@ class CorrectionResult:
         Points used in each segment's final fit.
     labels : ndarray of int, shape (M,)
         Segment index of each point (by profile order), −1 for invalid points.
+    fitted : ndarray of int, shape (M,)
+        Segment whose final fit used each point, −1 for points not fitted (invalid, guard band,
+        outside the window, trimmed as outliers).
     models : ndarray, shape (S, 5)
         Final fit per segment: ``[kind, a, b, c, d]`` with kind 0 = line (centroid a, b; direction
         c, d), 1 = circle (centre a, b; radius c), −1 = none.
@@ -251,6 +282,8 @@ class CorrectionResult:
         The bead had too few points and P2 = P3 = P4 were put at the intersection of the sides.
     last_move_mm : float
         Largest corner movement in the last round (below ``tol_mm`` when converged).
+    guard_mm : dict of str to (float, float)
+        Final guard bands of each segment at its first and last corner, mm.
     """
 
     points: np.ndarray
@@ -268,9 +301,11 @@ class CorrectionResult:
     segment_kind: dict[str, str] = field(default_factory=dict)
     segment_points: dict[str, int] = field(default_factory=dict)
     labels: np.ndarray | None = None
+    fitted: np.ndarray | None = None
     models: np.ndarray | None = None
     apex: bool = False
     last_move_mm: float = float("nan")
+    guard_mm: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def shift_mm(self) -> np.ndarray:
@@ -287,8 +322,10 @@ class _Tables:
     seg_lo: np.ndarray
     seg_hi: np.ndarray
     seg_curve: np.ndarray
+    seg_anchor: np.ndarray
     corner_a: np.ndarray
     corner_b: np.ndarray
+    tangent_at: np.ndarray
     bead: int
 
 
@@ -300,9 +337,11 @@ def _tables(groove: GrooveType) -> _Tables:
         return _Tables(
             seg_lo=np.array([-1, 0, 1, 3], i),
             seg_hi=np.array([0, 1, 3, -1], i),
-            seg_curve=np.array([0, 0, 1, 1], i),
+            seg_curve=np.array([1, 0, 1, 1], i),  # brace wall and leg are cylinders
+            seg_anchor=np.array([-1, -1, -1, 4], i),  # the leg's window reaches P5
             corner_a=np.array([0, 1, -1, 2, 0], i),
             corner_b=np.array([1, 2, -1, 3, 3], i),
+            tangent_at=np.array([-1, -1, -1, -1, 0], i),  # P5: the wall's tangent at P1
             bead=2,
         )
     if groove.name == "vgroove":
@@ -310,8 +349,10 @@ def _tables(groove: GrooveType) -> _Tables:
             seg_lo=np.array([-1, 0, 1, 3, 4], i),
             seg_hi=np.array([0, 1, 3, 4, -1], i),
             seg_curve=np.array([0, 0, 1, 0, 0], i),
+            seg_anchor=np.array([-1, -1, -1, -1, -1], i),
             corner_a=np.array([0, 1, -1, 2, 3], i),
             corner_b=np.array([1, 2, -1, 3, 4], i),
+            tangent_at=np.array([-1, -1, -1, -1, -1], i),
             bead=2,
         )
     raise ValueError(f"corner correction has no segment template for groove type {groove.name!r}")
@@ -679,26 +720,131 @@ def _nearest_all(x, z, n, cur, idx, dmin):
 
 
 @njit(cache=True)
-def _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm):
+def _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm, gsl, gsh):
     """Index range [i0, i1) of segment s and its guard bands, from the corners' nearest points."""
-    guard = prm[2]
     gfrac = prm[3]
     lo = seg_lo[s]
     hi = seg_hi[s]
     i0 = 0 if lo < 0 else idx[lo] + 1
     i1 = n if hi < 0 else idx[hi]
-    g_lo = guard
-    g_hi = guard
+    g_lo = gsl[s]
+    g_hi = gsh[s]
     if lo >= 0 and hi >= 0:
         length = math.hypot(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1])
-        g_lo = min(guard, gfrac * length)
-        g_hi = g_lo
+        g_lo = min(g_lo, gfrac * length)
+        g_hi = min(g_hi, gfrac * length)
     return i0, i1, g_lo, g_hi
 
 
 @njit(cache=True)
+def _seg_point_dist(px, pz, ax, az, bx, bz):
+    """Distance of a point to the segment a–b."""
+    ex = bx - ax
+    ez = bz - az
+    den = ex * ex + ez * ez
+    t = 0.0
+    if den > 0.0:
+        t = ((px - ax) * ex + (pz - az) * ez) / den
+        t = min(1.0, max(0.0, t))
+    return math.hypot(px - ax - t * ex, pz - az - t * ez)
+
+
+@njit(cache=True)
+def _join_distance(x, z, n, start, step, cx, cz, model, thr, g_max):
+    """Walking from index ``start`` by ``step``, the distance from the corner (cx, cz) of the
+    first of three consecutive points within ``thr`` of ``model``; ``g_max`` if none."""
+    i = start
+    run = 0
+    first = -1
+    while 0 <= i < n:
+        d = math.hypot(x[i] - cx, z[i] - cz)
+        if d > g_max:
+            break
+        if _model_dist(model, x[i], z[i]) <= thr:
+            if run == 0:
+                first = i
+            run += 1
+            if run == 3:
+                return math.hypot(x[first] - cx, z[first] - cz)
+        else:
+            run = 0
+        i += step
+    return g_max
+
+
+@njit(cache=True)
+def _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh):
+    """Set each corner's guard band to the extent of its toe fillet or chamfer.
+
+    Walking away from a corner along each neighbouring segment, the profile joins that segment's
+    fit at the first of three consecutive points within max(guard_k · rms, guard_floor_mm). A
+    fillet between two surfaces has both tangent points at (nearly) the same distance from the
+    corner, so the guard on both sides is the larger join distance, or the join distance on the
+    long side when the other side is the short bead (whose own fit is the uncertain one). Clamped
+    to [guard_min_mm, guard_max_mm], with a 15 % margin."""
+    g_min = prm[20]
+    g_max = prm[21]
+    g_k = prm[22]
+    g_floor = prm[23]
+    S = seg_lo.shape[0]
+    K = cur.shape[0]
+    idx = np.empty(K, np.int64)
+    dmin = np.empty(K)
+    _nearest_all(x, z, n, cur, idx, dmin)
+    for a in range(S - 1):
+        b = a + 1
+        k = seg_hi[a]
+        if k < 0 or seg_lo[b] != k:
+            continue
+        ok_a = models[a, 0] >= 0.0
+        ok_b = models[b, 0] >= 0.0
+        da = 0.0
+        db = 0.0
+        if ok_a:
+            thr = max(g_k * rms[a], g_floor)
+            da = _join_distance(
+                x, z, n, idx[k] - 1, -1, cur[k, 0], cur[k, 1], models[a], thr, g_max
+            )
+        if ok_b:
+            thr = max(g_k * rms[b], g_floor)
+            db = _join_distance(x, z, n, idx[k] + 1, 1, cur[k, 0], cur[k, 1], models[b], thr, g_max)
+        if ok_a and ok_b:
+            if a == bead:
+                g = db
+            elif b == bead:
+                g = da
+            else:
+                g = max(da, db)
+        elif ok_a:
+            g = da
+        elif ok_b:
+            g = db
+        else:
+            continue
+        g = min(max(1.15 * g, g_min), g_max)
+        gsh[a] = g
+        gsl[b] = g
+
+
+@njit(cache=True)
 def _fit_segments(
-    x, z, n, cur, seg_lo, seg_hi, seg_curve, prm, models, line_models, rms, cnts, used, lock
+    x,
+    z,
+    n,
+    cur,
+    seg_lo,
+    seg_hi,
+    seg_curve,
+    seg_anchor,
+    prm,
+    models,
+    line_models,
+    rms,
+    cnts,
+    used,
+    lock,
+    gsl,
+    gsh,
 ):
     """Assign points to segments by the current corners and fit each one robustly.
 
@@ -727,21 +873,49 @@ def _fit_segments(
     for s in range(S):
         lo = seg_lo[s]
         hi = seg_hi[s]
-        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm)
+        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm, gsl, gsh)
+        anc = seg_anchor[s]
         c = 0
         for i in range(i0, i1):
             if lo >= 0:
                 d = math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
-                if d < g_lo or (hi < 0 and d > window):
+                if d < g_lo:
                     continue
+                if hi < 0:
+                    if anc >= 0:
+                        d = _seg_point_dist(
+                            x[i], z[i], cur[lo, 0], cur[lo, 1], cur[anc, 0], cur[anc, 1]
+                        )
+                    if d > window:
+                        continue
             if hi >= 0:
                 d = math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1])
-                if d < g_hi or (lo < 0 and d > window):
+                if d < g_hi:
                     continue
+                if lo < 0:
+                    if anc >= 0:
+                        d = _seg_point_dist(
+                            x[i], z[i], cur[hi, 0], cur[hi, 1], cur[anc, 0], cur[anc, 1]
+                        )
+                    if d > window:
+                        continue
             bx[c] = x[i]
             bz[c] = z[i]
             bi[c] = i
             c += 1
+        if c < min_pts and lo >= 0 and hi >= 0:
+            # A short inner segment (narrow bead) starved by its guard bands: take its points
+            # closer to the corners too, rather than lose it.
+            c = 0
+            for i in range(i0, i1):
+                if math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1]) < prm[20]:
+                    continue
+                if math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1]) < prm[20]:
+                    continue
+                bx[c] = x[i]
+                bz[c] = z[i]
+                bi[c] = i
+                c += 1
         models[s, 0] = -1.0
         line_models[s, 0] = -1.0
         rms[s] = np.nan
@@ -768,7 +942,10 @@ def _fit_segments(
         if want:
             keep2[:c] = keep[:c]
             okc, cx, cz, rad, crms, ccnt = _robust_circle(bx, bz, c, keep2, trim_k, floor)
-            better = crms < gain * lrms or lock[s] == 1
+            # F-test of the extra parameter: the circle must explain clearly more than noise.
+            f_stat = (lrms * lrms * lcnt - crms * crms * ccnt) * max(ccnt - 3, 1)
+            f_stat /= max(crms * crms * ccnt, 1e-30)
+            better = f_stat > gain or lock[s] == 1
             if okc and ccnt >= min_pts and rmin <= rad <= rmax and better:
                 models[s, 0] = 1.0
                 models[s, 1] = cx
@@ -830,13 +1007,19 @@ def _corners(
     new,
     corrected,
     csin,
+    allow_apex,
+    tangent_at,
 ):
-    """New corners from the fits; returns True when the bead collapsed (apex)."""
+    """New corners from the fits; returns True when the bead collapsed (apex).
+
+    The bead collapses (P2 = P3 = P4 at the intersection of the sides) only when the initial
+    estimate already put P2 and P4 together (``allow_apex``): a bead that loses its points on the
+    way is a failed fit, and its corners stay uncorrected."""
     K = corner_a.shape[0]
     min_sin = prm[14]
     p2 = seg_lo[bead]
     p4 = seg_hi[bead]
-    apex = models[bead, 0] < 0.0
+    apex = models[bead, 0] < 0.0 and allow_apex
     for k in range(K):
         new[k, 0] = cur[k, 0]
         new[k, 1] = cur[k, 1]
@@ -852,7 +1035,24 @@ def _corners(
             b = bead + 1
         if models[a, 0] < 0.0 or models[b, 0] < 0.0:
             continue
-        ok, px, pz, s = _intersect(models[a], models[b], cur[k, 0], cur[k, 1])
+        ma = models[a]
+        j = tangent_at[k]
+        if j >= 0 and ma[0] == 1.0:
+            # P5 uses the brace wall's tangent line at P1, not the curved wall itself.
+            if not corrected[j]:
+                continue
+            rx = new[j, 0] - ma[1]
+            rz = new[j, 1] - ma[2]
+            rr = math.hypot(rx, rz)
+            if rr == 0.0:
+                continue
+            tx = -rz / rr
+            tz = rx / rr
+            if tx < 0.0:
+                tx = -tx
+                tz = -tz
+            ma = np.array([0.0, ma[1] + ma[3] * rx / rr, ma[2] + ma[3] * rz / rr, tx, tz])
+        ok, px, pz, s = _intersect(ma, models[b], cur[k, 0], cur[k, 1])
         if not ok or s < min_sin:
             # A circle that misses (or grazes) its neighbour: fall back to both lines.
             if line_models[a, 0] < 0.0 or line_models[b, 0] < 0.0:
@@ -896,7 +1096,9 @@ def _corners(
 
 
 @njit(cache=True)
-def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bead, prm):
+def _correct_kernel(
+    x, z, init, seg_lo, seg_hi, seg_curve, seg_anchor, corner_a, corner_b, tangent_at, bead, prm
+):
     n = x.shape[0]
     K = init.shape[0]
     S = seg_lo.shape[0]
@@ -924,7 +1126,27 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
     it = 0
     delta = np.inf
     lock = np.full(S, -1, np.int64)
+    step_mm = prm[24]
+    p2 = seg_lo[bead]
+    p4 = seg_hi[bead]
+    allow_apex = math.hypot(init[p4, 0] - init[p2, 0], init[p4, 1] - init[p2, 1]) < prm[25]
+    gsl = np.full(S, prm[2])
+    gsh = np.full(S, prm[2])
+    # First round: inner segments start with guard_frac of their length (capped), so that a
+    # short bead is first fitted on its middle, away from both toe fillets.
+    for s in range(S):
+        lo = seg_lo[s]
+        hi = seg_hi[s]
+        if lo >= 0 and hi >= 0:
+            length = math.hypot(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1])
+            g0 = min(max(prm[2], prm[3] * length), prm[21])
+            gsl[s] = g0
+            gsh[s] = g0
     for it in range(1, max_iter + 1):
+        if 2 <= it <= 4:
+            # Guard bands follow the toe fillets (measured on the previous round's fits) for three
+            # rounds, then stay, so that the final fit and the reported guards agree.
+            _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh)
         _fit_segments(
             x,
             z,
@@ -933,6 +1155,7 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
             seg_lo,
             seg_hi,
             seg_curve,
+            seg_anchor,
             prm,
             models,
             line_models,
@@ -940,6 +1163,8 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
             cnts,
             used,
             lock,
+            gsl,
+            gsh,
         )
         if it == 3:
             # From here on each curved segment keeps the model it has now (no line/circle flips).
@@ -963,13 +1188,23 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
             new,
             corrected,
             csin,
+            allow_apex,
+            tangent_at,
         )
         delta = 0.0
         finite = True
         for k in range(K):
             if not (math.isfinite(new[k, 0]) and math.isfinite(new[k, 1])):
                 finite = False
-            delta = max(delta, math.hypot(new[k, 0] - cur[k, 0], new[k, 1] - cur[k, 1]))
+                continue
+            # Damping: a corner moves at most step_mm per round, so one bad intermediate fit
+            # cannot throw the assignment off.
+            d = math.hypot(new[k, 0] - cur[k, 0], new[k, 1] - cur[k, 1])
+            if d > step_mm:
+                new[k, 0] = cur[k, 0] + (new[k, 0] - cur[k, 0]) * step_mm / d
+                new[k, 1] = cur[k, 1] + (new[k, 1] - cur[k, 1]) * step_mm / d
+                d = step_mm
+            delta = max(delta, d)
         if not finite:
             break
         cur[:, :] = new
@@ -1015,7 +1250,7 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
     gl = np.zeros(S)
     gh = np.zeros(S)
     for s in range(S):
-        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm)
+        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm, gsl, gsh)
         gl[s] = g_lo
         gh[s] = g_hi
         if s == 0:
@@ -1045,6 +1280,12 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
     sigma = rms_all if cnt > 0 else 0.0
     thr = max(noise_mm, noise_k * sigma)
     noise = np.zeros(n, np.bool_)
+    gk = np.full(K, guard)
+    for s in range(S):
+        if seg_lo[s] >= 0:
+            gk[seg_lo[s]] = max(gk[seg_lo[s]], gl[s])
+        if seg_hi[s] >= 0:
+            gk[seg_hi[s]] = max(gk[seg_hi[s]], gh[s])
     for i in range(n):
         if not (dist[i] > thr):
             continue
@@ -1053,15 +1294,24 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
         # Points on a rounded toe (inside a guard band) sit off both fits by up to about the
         # rounding radius: only flag them when they are farther than the guard band itself.
         for k in range(K):
-            if math.hypot(x[i] - cur[k, 0], z[i] - cur[k, 1]) < 1.5 * guard:
-                t = max(thr, guard)
+            if math.hypot(x[i] - cur[k, 0], z[i] - cur[k, 1]) < 1.5 * gk[k]:
+                t = max(thr, gk[k])
                 break
+        # Beyond an outer segment's window the surface may bend away from the local fit (a
+        # cylinder): allow 10 % of the distance past the window.
         lo = seg_lo[s]
         hi = seg_hi[s]
-        if lo < 0 and math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1]) > window:
-            t = 3.0 * thr
-        if hi < 0 and math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1]) > window:
-            t = 3.0 * thr
+        if lo < 0:
+            d = math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1])
+            if d > window:
+                t = thr + 0.1 * (d - window)
+        if hi < 0:
+            d = math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
+            if seg_anchor[s] >= 0:
+                a = seg_anchor[s]
+                d = _seg_point_dist(x[i], z[i], cur[lo, 0], cur[lo, 1], cur[a, 0], cur[a, 1])
+            if d > window:
+                t = thr + 0.1 * (d - window)
         if dist[i] > t:
             noise[i] = True
 
@@ -1114,6 +1364,7 @@ def _correct_kernel(x, z, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, b
         converged,
         reason,
         apex,
+        np.stack((gl, gh), axis=1),
     )
 
 
@@ -1177,7 +1428,20 @@ def smooth_share(profile: np.ndarray, tol_mm: float = 0.3) -> float:
 
 
 @njit(cache=True)
-def _correct_profile(p, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bead, prm, min_valid):
+def _correct_profile(
+    p,
+    init,
+    seg_lo,
+    seg_hi,
+    seg_curve,
+    seg_anchor,
+    corner_a,
+    corner_b,
+    tangent_at,
+    bead,
+    prm,
+    min_valid,
+):
     """Compact the valid rows of ``p`` (M, 2), run the kernel, expand the per-point outputs."""
     m = p.shape[0]
     x = np.empty(m)
@@ -1211,10 +1475,22 @@ def _correct_profile(p, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bea
                 False,
                 7,
                 False,
+                np.zeros((seg_lo.shape[0], 2)),
             ),
         )
     out = _correct_kernel(
-        x[:n], z[:n], init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bead, prm
+        x[:n],
+        z[:n],
+        init,
+        seg_lo,
+        seg_hi,
+        seg_curve,
+        seg_anchor,
+        corner_a,
+        corner_b,
+        tangent_at,
+        bead,
+        prm,
     )
     labels = np.full(m, -1, np.int64)
     noise = np.zeros(m, np.bool_)
@@ -1246,6 +1522,7 @@ def _correct_profile(p, init, seg_lo, seg_hi, seg_curve, corner_a, corner_b, bea
             out[13],
             out[14],
             out[15],
+            out[16],
         ),
     )
 
@@ -1280,6 +1557,7 @@ def _empty_result(
         segment_kind={s: "none" for s in segs},
         segment_points={s: 0 for s in segs},
         labels=np.full(len(profile), -1, np.int64),
+        fitted=np.full(len(profile), -1, np.int64),
         models=np.full((len(segs), 5), -1.0),
     )
 
@@ -1350,8 +1628,10 @@ def correct_corners(
         t.seg_lo,
         t.seg_hi,
         t.seg_curve,
+        t.seg_anchor,
         t.corner_a,
         t.corner_b,
+        t.tangent_at,
         t.bead,
         params._array(),
         params.min_segment_points * len(groove.segment_names),
@@ -1366,7 +1646,7 @@ def correct_corners(
         models,
         rms,
         cnts,
-        _used,
+        used,
         labels,
         noise,
         cov,
@@ -1375,6 +1655,7 @@ def correct_corners(
         converged,
         reason,
         apex,
+        guards,
     ) = out
     segs = groove.segment_names
     rejected = reason != 0
@@ -1394,9 +1675,11 @@ def correct_corners(
         segment_kind={s: _KIND_NAMES[int(models[i, 0])] for i, s in enumerate(segs)},
         segment_points={s: int(cnts[i]) for i, s in enumerate(segs)},
         labels=labels,
+        fitted=used,
         models=models,
         apex=bool(apex),
         last_move_mm=float(last_move),
+        guard_mm={s: (float(guards[i, 0]), float(guards[i, 1])) for i, s in enumerate(segs)},
     )
 
 
