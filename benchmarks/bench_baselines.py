@@ -78,21 +78,24 @@ def main(argv: list[str] | None = None) -> int:
         },
         "sets": [],
     }
+    table = []
     for label, groove, profiles, truth in _sets(args):
         methods = _extractors(groove, args.seed, args.model)
         ref = "cnn" if "cnn" in methods else "ransac"
         rows = compare_methods(methods, profiles, truth, reference=ref)
-        report["sets"].append({"label": label, "groove_type": groove, "rows": rows})
-        if not args.json:
-            print(f"\n{label}: {len(profiles)} profiles, time ratio against {ref}")
-            print(format_table(rows))
+        report["sets"].append(
+            {"label": label, "groove_type": groove, "n": len(profiles), "rows": rows}
+        )
+        table += [{"set": f"{label} n={len(profiles)}", **r} for r in rows]
     if args.json:
         json.dump(report, sys.stdout, indent=2, default=float)
         print()
     else:
         m = report["machine"]
+        print(format_table(table))
         print(
-            f"\n{m['processor']}, {m['cpu_count']} cores, Python {m['python']}, numpy {m['numpy']}"
+            f"× ref: median time / the set's {table[0]['reference']} median. "
+            f"{m['processor']}, {m['cpu_count']} cores, Python {m['python']}, numpy {m['numpy']}"
         )
     return 0
 

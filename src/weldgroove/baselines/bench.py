@@ -150,12 +150,13 @@ def compare_methods(
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    """One plain-text table of :func:`compare_methods` rows."""
+    """One plain-text table of :func:`compare_methods` rows (with a leading ``set`` column when the
+    rows carry one)."""
     cols = [
         ("method", "{:<20}", "method"),
         ("median_ms", "{:>10.2f}", "median ms"),
         ("p99_ms", "{:>9.2f}", "p99 ms"),
-        ("time_ratio", "{:>9.1f}", "× ref"),
+        ("time_ratio", "{:>9.3f}", "× ref"),
         ("inner_mean_mm", "{:>13.3f}", "P2/P4 mean"),
         ("inner_median_mm", "{:>11.3f}", "P2/P4 med"),
         ("inner_p95_mm", "{:>10.3f}", "P2/P4 p95"),
@@ -164,12 +165,16 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         ("ok_rate", "{:>6.2f}", "ok"),
         ("ok_wrong", "{:>9.2f}", "ok&fail"),
     ]
+    if any("set" in r for r in rows):
+        width = max(len(str(r.get("set", ""))) for r in rows) + 2
+        cols.insert(0, ("set", f"{{:<{width}}}", "set"))
     head = "".join(
-        f"{h:<20}" if k == "method" else f"{h:>{len(fmt.format(0.0))}}" for k, fmt, h in cols
+        f"{h:<{len(fmt.format(''))}}" if k in ("method", "set") else f"{h:>{len(fmt.format(0.0))}}"
+        for k, fmt, h in cols
     )
     lines = [head]
     for r in rows:
-        lines.append("".join(fmt.format(r[k]) for k, fmt, _ in cols))
+        lines.append("".join(fmt.format(r.get(k, "")) for k, fmt, _ in cols))
     return "\n".join(lines)
 
 
