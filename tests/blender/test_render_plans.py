@@ -35,3 +35,15 @@ def test_calibration_plans_are_seeded_and_sized() -> None:
     for pa, pb in zip(a, b, strict=True):
         np.testing.assert_array_equal(pa.poses, pb.poses)
         assert pa.seed == pb.seed
+
+
+def test_scan_plan_matches_the_simulators_rows() -> None:
+    config = load_config("test", overrides={"scan": {"phi_start": 80.0, "phi_end": 100.0}})
+    n, seed = 6, 2
+    plans = plans_from_config(config, n, seed, scan="sector")
+    sim_plan = make_plan(config, n, "sector", seed)
+    assert sum(len(p.poses) for p in plans) == n
+    for k, p in enumerate(plans):
+        rows = render_scene(config, seed, sim_plan, k)
+        np.testing.assert_allclose(p.poses, rows["pose"], atol=1e-9)
+        assert p.joint_id == 0

@@ -45,6 +45,9 @@ def render(
     config_file: Path | None = typer.Option(
         None, "--config", help="YAML merged over the distribution (as weldgroove simulate)."
     ),
+    scan: str | None = typer.Option(
+        None, "--scan", help="full|sector: scan one whole joint (as weldgroove simulate)."
+    ),
     poses_per_scene: int | None = typer.Option(
         None, "--poses-per-scene", min=1, help="Override the config's poses per scene."
     ),
@@ -67,6 +70,8 @@ def render(
         from ..simulate.blender.render import write_dataset
 
         w, h = _resolution(resolution)
+        if scan not in (None, "full", "sector"):
+            raise UserError(f"--scan must be full or sector, got {scan!r}")
         if points not in ("exr", "triangulate"):
             raise UserError(f"--points must be exr or triangulate, got {points!r}")
         if out.suffix not in (".h5", ".hdf5"):
@@ -115,6 +120,7 @@ def render(
                     points=points,
                     keep_images=keep_images,
                     on_frame=tick,
+                    scan=scan,
                 )
         except BlenderUnavailableError as exc:
             raise UserError(str(exc)) from None

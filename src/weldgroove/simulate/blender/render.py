@@ -80,6 +80,8 @@ class ScenePlan:
         Section spacing of the mesh along the seam, mm.
     materials : dict of str to Material, optional
         Per-surface materials (default the simulator's ``DEFAULT_MATERIALS``).
+    joint_id : int, optional
+        The joint's id in the dataset (default ``index``).
     """
 
     index: int
@@ -92,6 +94,7 @@ class ScenePlan:
     half_length: float = 40.0
     seam_step: float = 1.0
     materials: dict | None = field(default=None, repr=False)
+    joint_id: int | None = None
 
 
 def _sample_joint(rng: np.random.Generator):
@@ -201,13 +204,13 @@ def build_plan_scene(plan: ScenePlan):
     )
 
 
-def plans_from_config(config, n: int, seed: int) -> list[ScenePlan]:
+def plans_from_config(config, n: int, seed: int, scan: str | None = None) -> list[ScenePlan]:
     """The scenes and poses that ``weldgroove simulate`` makes for the same config, seed and N.
 
     Row i of a Blender dataset made from these plans has the pose, joint, materials and ground
-    truth of row i of ``weldgroove.simulate.generate.generate_dataset(config, …, n, seed)``: the
-    random draws follow ``generate.render_scene`` (random-scene mode, T-joints) draw for draw, which
-    ``tests/blender/test_render_plans.py`` checks.
+    truth of row i of ``weldgroove.simulate.generate.generate_dataset(config, …, n, seed, scan=…)``:
+    both take each scene from ``generate.draw_scene`` (``tests/blender/test_render_plans.py``
+    checks the rows against ``generate.render_scene``).
 
     Parameters
     ----------
@@ -216,53 +219,35 @@ def plans_from_config(config, n: int, seed: int) -> list[ScenePlan]:
     n : int
         Rows.
     seed : int
+    scan : {None, "full", "sector"}
+        Random scenes, or a scan plan of one whole joint (as ``weldgroove simulate --scan``).
 
     Returns
     -------
     list of ScenePlan
     """
-    from ...geometry.tjoint import _saddle_derivative
-    from ..generate import (
-        _jitter,
-        _materials,
-        _u,
-        make_plan,
-        sample_tjoint,
-        scanner_from,
-        scene_rng,
-    )
-    from ..plan import tjoint_poses
+    from ..generate import draw_scene, make_plan
 
     if config.groove != "tjoint":
         raise ValueError(f"the Blender backend renders T-joints, got groove {config.groove!r}")
-    spec = scanner_from(config)
-    plan = make_plan(config, n, None, seed)
+    plan = make_plan(config, n, scan, seed)
     plans = []
     for k in range(plan.n_scenes):
-        rng = scene_rng(seed, config.seed_salt, k)
-        joint, prep = sample_tjoint(rng, config)
-        center = _u(rng, config.tjoint.phi)
-        rate = np.linalg.norm(_saddle_derivative(joint, center)) * np.pi / 180.0
-        spread = config.pose_spread / max(rate, 1e-6)
-        phis = center + rng.uniform(-spread, spread, config.poses_per_scene)
-        mats = _materials(rng, config, ("brace_wall", "bevel", "bead", "leg", "root_face"))
-        view = rng.uniform(*config.view_fraction, len(phis))
-        T, meta = tjoint_poses(
-            joint, prep, phis, spec, _jitter(config.jitter), rng, view_fraction=view
-        )
-        rows = int(plan.starts[k + 1] - plan.starts[k])
+        d, _ = draw_scene(config, seed, plan, k)
+        rows = int(d.rows)
         plans.append(
             ScenePlan(
                 index=k,
-                joint=joint,
-                prep=prep,
-                phi_center=float(center),
-                poses=T[:rows],
-                meta={key: np.asarray(v)[:rows] for key, v in meta.items()},
+                joint=d.joint,
+                prep=d.prep,
+                phi_center=float(d.phi_center),
+                poses=np.asarray(d.poses)[:rows],
+                meta={key: np.asarray(v)[:rows] for key, v in d.meta.items()},
                 seed=int(np.random.SeedSequence([seed, k, 6]).generate_state(1)[0] & 0x7FFFFFFF),
-                half_length=config.patch_half_length,
-                seam_step=config.seam_step,
-                materials=mats,
+                half_length=float(d.half_length),
+                seam_step=float(d.seam_step),
+                materials=d.materials,
+                joint_id=int(d.joint_id),
             )
         )
     return plans
@@ -401,6 +386,7 @@ def write_dataset(
     points: str = "exr",
     keep_images: str | Path | None = None,
     on_frame: Callable[[RenderedFrame], None] | None = None,
+    scan: str | None = None,
 ) -> dict[str, int]:
     """Render ``n`` poses and write them as a dataset file (schema v1, backend ``blender``).
 
@@ -424,6 +410,8 @@ def write_dataset(
         Keep every frame's ``_render.png``, ``_ideal.png`` and ``.exr`` here.
     on_frame : callable, optional
         Called with every finished frame (progress).
+    scan : {None, "full", "sector"}
+        Random scenes, or a scan plan of one whole joint (as ``weldgroove simulate --scan``).
 
     Returns
     -------
@@ -448,12 +436,12 @@ def write_dataset(
         raise ValueError(f"points must be 'exr' or 'triangulate', got {points!r}")
     groove = get_groove("tjoint")
     spec = scanner_from(config)
-    plans = plans_from_config(config, n, seed)
+    plans = plans_from_config(config, n, seed, scan)
     file_config = {
         "generator": config.to_json_dict(),
         "seed": int(seed),
         "n": int(n),
-        "mode": "random",
+        "mode": "random" if scan is None else "scan",
         "backend": "blender",
         "points": points,
         "render": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
@@ -482,7 +470,9 @@ def write_dataset(
     meta: dict[str, np.ndarray] = {}
     for key in done[0].plan.meta:
         meta[key] = np.array([f.plan.meta[key][f.pose_index] for f in done])
-    meta["joint_id"] = np.array([f.plan.index for f in done], np.int64)
+    meta["joint_id"] = np.array(
+        [f.plan.index if f.plan.joint_id is None else f.plan.joint_id for f in done], np.int64
+    )
     meta["scene"] = np.array([f.plan.index for f in done], np.int64)
     meta["pose_index"] = np.array([f.pose_index for f in done], np.int64)
     meta["seed"] = np.full(len(done), seed, np.int64)
