@@ -73,6 +73,8 @@ def test_train_export_and_load(files):
             "3",
             "--batch-size",
             "32",
+            "--threads",
+            "1",
             "--no-progress",
         ],
     )
@@ -113,6 +115,8 @@ def test_resume_extends_a_run(files):
         str(run),
         "--batch-size",
         "32",
+        "--threads",
+        "1",
         "--no-progress",
     ]
     assert runner.invoke(app, [*base, "--epochs", "1"]).exit_code == 0

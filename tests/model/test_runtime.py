@@ -26,7 +26,7 @@ def exported(tmp_path_factory, grooves):
     root = tmp_path_factory.mktemp("export")
     p, lab = grooves
     data = TrainingData(p[:200], lab[:200], "vgroove", ("P1", "P2", "P3", "P4", "P5"), {})
-    args = TrainArgs(data="synthetic", out=str(root / "run"), epochs=2, batch_size=32)
+    args = TrainArgs(data="synthetic", out=str(root / "run"), epochs=2, batch_size=32, threads=1)
     train(args, data=data, progress=False)
     card = export_run(root / "run", root / "models" / "tiny-v0.onnx", command="pytest")
     return root, card

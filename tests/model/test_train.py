@@ -29,7 +29,9 @@ def data(grooves):
 
 
 def _args(tmp_path, name, epochs, **kw):
-    return TrainArgs(data="synthetic", out=str(tmp_path / name), epochs=epochs, batch_size=32, **kw)
+    return TrainArgs(
+        data="synthetic", out=str(tmp_path / name), epochs=epochs, batch_size=32, threads=1, **kw
+    )
 
 
 def test_loss_is_the_mean_euclidean_distance_in_mm():
