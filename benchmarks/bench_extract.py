@@ -71,12 +71,17 @@ class _Lookup:
         return out
 
 
-def _stats(t: list[float]) -> dict[str, float]:
+def _stats(t: list[float], cpu: list[float]) -> dict[str, float]:
     a = np.asarray(t) * 1e3
+    c = np.asarray(cpu) * 1e3
     return {
         "median_ms": round(float(np.median(a)), 4),
         "p99_ms": round(float(np.percentile(a, 99)), 4),
         "mean_ms": round(float(a.mean()), 4),
+        # Thread CPU time: what the call costs when the machine is shared (wall time then also
+        # holds the waits for a core).
+        "cpu_median_ms": round(float(np.median(c)), 4),
+        "cpu_p99_ms": round(float(np.percentile(c, 99)), 4),
     }
 
 
@@ -108,12 +113,15 @@ def main(argv: list[str] | None = None) -> int:
 
     warmup()
     t_corr: list[float] = []
+    c_corr: list[float] = []
     n_rej = 0
     for _ in range(args.repeat):
         for p, s in zip(profiles, init, strict=True):
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             r = correct_corners(p, s, "tjoint")
             t_corr.append(time.perf_counter() - t0)
+            c_corr.append(time.thread_time() - c0)
             n_rej += r.rejected
 
     estimator = "stand-in (perturbed truth)"
@@ -133,12 +141,15 @@ def main(argv: list[str] | None = None) -> int:
     if isinstance(model, _Lookup):
         model.i = 0
     t_fx: list[float] = []
+    c_fx: list[float] = []
     statuses: dict[str, int] = {}
     for _ in range(args.repeat):
         for p in profiles:
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             r = fx(p)
             t_fx.append(time.perf_counter() - t0)
+            c_fx.append(time.thread_time() - c0)
             statuses[r.status.value] = statuses.get(r.status.value, 0) + 1
     if isinstance(model, _Lookup):
         model.i = 0
@@ -151,8 +162,10 @@ def main(argv: list[str] | None = None) -> int:
         "source": source,
         "n_profiles": len(profiles),
         "repeat": args.repeat,
-        "correction": {**_stats(t_corr), "rejected": int(n_rej)},
-        "fx_batch1": _stats(t_fx),
+        "correction": {**_stats(t_corr, c_corr), "rejected": int(n_rej)},
+        "fx_batch1": _stats(t_fx, c_fx),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "cpu_count": os.cpu_count(),
         "fx_statuses": statuses,
         "fx_batch256_profiles_per_s": round(batch_rate, 1),
         "estimator": estimator,
@@ -170,6 +183,12 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"fx(profile)    median {f['median_ms']:.3f} ms  p99 {f['p99_ms']:.3f} ms  "
             f"(target 0.25; ratio {f['median_ms'] / 0.25:.2f}); estimator: {estimator}"
+        )
+        print(
+            f"cpu time       correction median {c['cpu_median_ms']:.3f} ms p99 "
+            f"{c['cpu_p99_ms']:.3f} ms; fx median {f['cpu_median_ms']:.3f} ms p99 "
+            f"{f['cpu_p99_ms']:.3f} ms (load average {out['load_average_1min']} on "
+            f"{out['cpu_count']} cores)"
         )
         print(f"fx.batch(256)  {batch_rate:.0f} profiles/s;  statuses {statuses}")
     return 0

@@ -337,7 +337,7 @@ def _tables(groove: GrooveType) -> _Tables:
         return _Tables(
             seg_lo=np.array([-1, 0, 1, 3], i),
             seg_hi=np.array([0, 1, 3, -1], i),
-            seg_curve=np.array([1, 0, 1, 1], i),  # brace wall and leg are cylinders
+            seg_curve=np.array([0, 0, 1, 1], i),
             seg_anchor=np.array([-1, -1, -1, 4], i),  # the leg's window reaches P5
             corner_a=np.array([0, 1, -1, 2, 0], i),
             corner_b=np.array([1, 2, -1, 3, 3], i),
@@ -482,7 +482,7 @@ def _gauss_newton(x, z, keep, n, cx, cz, r):
     cx = 0.0
     cz = 0.0
     cnt = 0
-    for _ in range(12):
+    for _ in range(8):
         jtj = np.zeros((3, 3))
         jtr = np.zeros(3)
         cnt = 0
@@ -517,7 +517,7 @@ def _gauss_newton(x, z, keep, n, cx, cz, r):
         cx += st[0]
         cz += st[1]
         r += st[2]
-        if max(abs(st[0]), abs(st[1]), abs(st[2])) < 1e-9 * (1.0 + abs(r)):
+        if max(abs(st[0]), abs(st[1]), abs(st[2])) < 1e-7:
             break
     r = abs(r)
     if not (math.isfinite(r) and math.isfinite(cx) and math.isfinite(cz)):
@@ -573,19 +573,19 @@ def _threshold_keep(r, keep, n, trim_k, floor):
 def _robust_line(x, z, n, keep, trim_k, floor):
     """Robust TLS line over x[:n], z[:n]; ``keep`` returns the inliers.
 
-    Two least-trimmed C-steps on the best 60 % of the points (so that a ghost run of up to ~40 %
+    A least-trimmed C-step on the best 60 % of the points (so that a ghost run of up to ~40 %
     cannot hold the fit), then rejection beyond ``trim_k`` robust sigmas (MAD of all residuals).
     """
     for i in range(n):
         keep[i] = True
     r = np.empty(n)
     ok, mx, mz, ux, uz, rms, cnt = _tls(x, z, keep, n)
-    for rnd in range(5):
+    for rnd in range(4):
         if not ok:
             break
         for i in range(n):
             r[i] = abs(-(x[i] - mx) * uz + (z[i] - mz) * ux)
-        if rnd < 2:
+        if rnd < 1:
             _trim_keep(r, keep, n, 0.6)
         elif not _threshold_keep(r, keep, n, trim_k, floor):
             break
@@ -600,7 +600,7 @@ def _robust_circle(x, z, n, keep, trim_k, floor):
     over all points. ``keep`` returns the inliers."""
     r = np.empty(n)
     ok, cx, cz, rad, rms, cnt = _circle(x, z, keep, n)
-    for _ in range(4):
+    for _ in range(3):
         if not ok:
             break
         for i in range(n):
@@ -845,11 +845,14 @@ def _fit_segments(
     lock,
     gsl,
     gsh,
+    cand,
 ):
     """Assign points to segments by the current corners and fit each one robustly.
 
-    ``lock[s]`` = 0 / 1 forces a line / circle on a curved segment (−1: choose by the residuals),
-    which stops limit cycles where a segment flips between the two models."""
+    ``cand`` holds each point's candidate segment from the previous round (−1: none); when the
+    new assignment is the same, the fits would be too, and the function returns True without
+    fitting (converged). ``lock[s]`` = 0 / 1 forces a line / circle on a curved segment (−1:
+    choose by the residuals), which stops limit cycles where a segment flips between the two."""
     window = prm[4]
     min_pts = int(prm[6])
     trim_k = prm[7]
@@ -860,16 +863,11 @@ def _fit_segments(
     rmin = prm[12]
     rmax = prm[13]
     S = seg_lo.shape[0]
-    bx = np.empty(n)
-    bz = np.empty(n)
-    bi = np.empty(n, np.int64)
-    keep = np.empty(n, np.bool_)
-    keep2 = np.empty(n, np.bool_)
-    for i in range(n):
-        used[i] = -1
+    nc = np.full(n, -1, np.int64)
     idx = np.empty(cur.shape[0], np.int64)
     dmin = np.empty(cur.shape[0])
     _nearest_all(x, z, n, cur, idx, dmin)
+    counts = np.zeros(S, np.int64)
     for s in range(S):
         lo = seg_lo[s]
         hi = seg_hi[s]
@@ -899,9 +897,7 @@ def _fit_segments(
                         )
                     if d > window:
                         continue
-            bx[c] = x[i]
-            bz[c] = z[i]
-            bi[c] = i
+            nc[i] = s
             c += 1
         if c < min_pts and lo >= 0 and hi >= 0:
             # A short inner segment (narrow bead) starved by its guard bands: take its points
@@ -912,6 +908,42 @@ def _fit_segments(
                     continue
                 if math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1]) < prm[20]:
                     continue
+                nc[i] = s
+                c += 1
+        counts[s] = c
+    # Refit only the segments whose points changed (the outer ones rarely do after round one).
+    changed = np.zeros(S, np.bool_)
+    for i in range(n):
+        if nc[i] != cand[i]:
+            if nc[i] >= 0:
+                changed[nc[i]] = True
+            if cand[i] >= 0:
+                changed[cand[i]] = True
+    same = True
+    for s in range(S):
+        if changed[s]:
+            same = False
+    if same:
+        return True
+    for i in range(n):
+        if cand[i] == -2:  # first round: nothing fitted yet
+            changed[:] = True
+            break
+    for i in range(n):
+        cand[i] = nc[i]
+        if used[i] >= 0 and changed[used[i]]:
+            used[i] = -1
+    bx = np.empty(n)
+    bz = np.empty(n)
+    bi = np.empty(n, np.int64)
+    keep = np.empty(n, np.bool_)
+    keep2 = np.empty(n, np.bool_)
+    for s in range(S):
+        if not changed[s]:
+            continue
+        c = 0
+        for i in range(n):
+            if nc[i] == s:
                 bx[c] = x[i]
                 bz[c] = z[i]
                 bi[c] = i
@@ -958,6 +990,7 @@ def _fit_segments(
         for k in range(c):
             if keep2[k] if chosen_circle else keep[k]:
                 used[bi[k]] = s
+    return False
 
 
 @njit(cache=True)
@@ -1126,6 +1159,8 @@ def _correct_kernel(
     it = 0
     delta = np.inf
     lock = np.full(S, -1, np.int64)
+    cand = np.full(n, -2, np.int64)
+    damped = False
     step_mm = prm[24]
     p2 = seg_lo[bead]
     p4 = seg_hi[bead]
@@ -1143,11 +1178,11 @@ def _correct_kernel(
             gsl[s] = g0
             gsh[s] = g0
     for it in range(1, max_iter + 1):
-        if 2 <= it <= 4:
-            # Guard bands follow the toe fillets (measured on the previous round's fits) for three
+        if 2 <= it <= 3:
+            # Guard bands follow the toe fillets (measured on the previous round's fits) for two
             # rounds, then stay, so that the final fit and the reported guards agree.
             _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh)
-        _fit_segments(
+        same = _fit_segments(
             x,
             z,
             n,
@@ -1165,7 +1200,13 @@ def _correct_kernel(
             lock,
             gsl,
             gsh,
+            cand,
         )
+        if same and not damped:
+            # The same points as last round: the same fits, the same corners.
+            delta = 0.0
+            converged = True
+            break
         if it == 3:
             # From here on each curved segment keeps the model it has now (no line/circle flips).
             for s in range(S):
@@ -1193,6 +1234,7 @@ def _correct_kernel(
         )
         delta = 0.0
         finite = True
+        damped = False
         for k in range(K):
             if not (math.isfinite(new[k, 0]) and math.isfinite(new[k, 1])):
                 finite = False
@@ -1204,6 +1246,7 @@ def _correct_kernel(
                 new[k, 0] = cur[k, 0] + (new[k, 0] - cur[k, 0]) * step_mm / d
                 new[k, 1] = cur[k, 1] + (new[k, 1] - cur[k, 1]) * step_mm / d
                 d = step_mm
+                damped = True
             delta = max(delta, d)
         if not finite:
             break
