@@ -83,6 +83,9 @@ class CorrectionParams:
         toe fillet is left out while a sharp corner keeps its points.
     step_mm : float
         Damping: no corner moves more than this in one round.
+    behind_mm : float
+        Ghost test: a point between P1 and PK lying more than this behind the corner polyline
+        (farther from the sensor, where the metal hides it) is not fitted and is flagged as noise.
     apex_mm : float
         The bead may collapse onto the intersection of the sides (open V root: P2 = P3 = P4) only
         when the initial P2 and P4 are closer than this.
@@ -157,6 +160,7 @@ class CorrectionParams:
     guard_floor_mm: float = 0.03
     step_mm: float = 1.0
     apex_mm: float = 1.5
+    behind_mm: float = 1.5
 
     def __post_init__(self) -> None:
         if self.max_iter < 1:
@@ -220,6 +224,7 @@ class CorrectionParams:
                 self.guard_floor_mm,
                 self.step_mm,
                 self.apex_mm,
+                self.behind_mm,
             ],
             dtype=np.float64,
         )
@@ -827,6 +832,41 @@ def _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh
 
 
 @njit(cache=True)
+def _behind(x, z, n, cur, tol, out):
+    """Mark points hidden behind the corner polyline P1 → … → PK (ghosts of inter-reflection).
+
+    A point between P1 and PK in x that lies more than ``tol`` farther from the sensor (larger z)
+    than the polyline at its x, and more than ``tol`` from it, cannot be a direct view of the
+    surface: the metal is in front of it. Nothing is marked when the corners are not in x order.
+    """
+    K = cur.shape[0]
+    for i in range(n):
+        out[i] = False
+    for k in range(1, K):
+        if not (cur[k, 0] >= cur[k - 1, 0]):
+            return
+    for i in range(n):
+        xi = x[i]
+        if not (cur[0, 0] < xi < cur[K - 1, 0]):
+            continue
+        k = 1
+        while k < K - 1 and cur[k, 0] < xi:
+            k += 1
+        x0 = cur[k - 1, 0]
+        x1 = cur[k, 0]
+        t = 0.0 if x1 <= x0 else (xi - x0) / (x1 - x0)
+        zp = cur[k - 1, 1] + t * (cur[k, 1] - cur[k - 1, 1])
+        if z[i] - zp <= tol:
+            continue
+        dmin = np.inf
+        for j in range(1, K):
+            d = _seg_point_dist(xi, z[i], cur[j - 1, 0], cur[j - 1, 1], cur[j, 0], cur[j, 1])
+            dmin = min(dmin, d)
+        if dmin > tol:
+            out[i] = True
+
+
+@njit(cache=True)
 def _fit_segments(
     x,
     z,
@@ -868,6 +908,8 @@ def _fit_segments(
     dmin = np.empty(cur.shape[0])
     _nearest_all(x, z, n, cur, idx, dmin)
     counts = np.zeros(S, np.int64)
+    hidden = np.empty(n, np.bool_)
+    _behind(x, z, n, cur, prm[26], hidden)
     for s in range(S):
         lo = seg_lo[s]
         hi = seg_hi[s]
@@ -875,6 +917,8 @@ def _fit_segments(
         anc = seg_anchor[s]
         c = 0
         for i in range(i0, i1):
+            if hidden[i]:
+                continue
             if lo >= 0:
                 d = math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
                 if d < g_lo:
@@ -904,6 +948,8 @@ def _fit_segments(
             # closer to the corners too, rather than lose it.
             c = 0
             for i in range(i0, i1):
+                if hidden[i]:
+                    continue
                 if math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1]) < prm[20]:
                     continue
                 if math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1]) < prm[20]:
@@ -1356,6 +1402,11 @@ def _correct_kernel(
             if d > window:
                 t = thr + 0.1 * (d - window)
         if dist[i] > t:
+            noise[i] = True
+    hidden = np.empty(n, np.bool_)
+    _behind(x, z, n, cur, prm[26], hidden)
+    for i in range(n):
+        if hidden[i]:
             noise[i] = True
 
     # Coverage: gap-free length of fitted points over the segment's expected length.

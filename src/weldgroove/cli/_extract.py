@@ -139,7 +139,7 @@ def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
         if noise.any():
             ax.plot(p[noise, 0], p[noise, 1], ".", ms=3, color="0.65", label="noise")
         if r.initial is not None and np.isfinite(r.initial).all():
-            ax.plot(*r.initial.T, "o", mfc="none", color="tab:blue", label="initial (CNN)")
+            ax.plot(*r.initial.T, "o", mfc="none", color="tab:blue", label="initial estimate")
         if np.isfinite(r.points).all():
             ax.plot(*r.points.T, "x", color="tab:red", ms=8, label="feature points")
         ax.invert_yaxis()
