@@ -125,7 +125,6 @@ def export(
     """
     with user_errors():
         from ..model.export import export_run
-        from ..model.metrics import format_table
 
         if not run.exists():
             raise UserError(f"no run directory or checkpoint {run}")
@@ -145,7 +144,7 @@ def export(
             raise UserError(str(exc)) from exc
         typer.echo(f"wrote {out} ({card.onnx_bytes} bytes) and {out.with_suffix('.json')}")
         if card.metrics:
-            typer.echo(format_table(card.metrics))
+            _print_metrics(card.metrics)
 
 
 def model_info(
@@ -158,7 +157,6 @@ def model_info(
     """
     with user_errors():
         from ..model.export import card_summary
-        from ..model.metrics import format_table
         from ..model.runtime import ModelError, OnnxGrooveModel
 
         try:
@@ -171,7 +169,17 @@ def model_info(
         for key, value in card_summary(model.card).items():
             typer.echo(f"{key:>18}: {value}")
         if model.card.metrics:
-            typer.echo(format_table(model.card.metrics))
+            _print_metrics(model.card.metrics)
+
+
+def _print_metrics(metrics: dict) -> None:
+    from ..model.metrics import format_table
+
+    typer.echo(f"held-out: {metrics.get('test_data', {}).get('path')} ({metrics.get('method')})")
+    typer.echo(format_table(metrics))
+    for name, sub in (metrics.get("subsets") or {}).items():
+        typer.echo(f"-- {name}")
+        typer.echo(format_table(sub))
 
 
 def register(app: typer.Typer) -> None:

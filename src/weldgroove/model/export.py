@@ -164,7 +164,12 @@ def export_run(
                 f"{card.groove_type!r}"
             )
         pred = onnx_model.predict(data.profiles)
-        summary = summarize(point_errors(pred, data.labels), card.point_names, card.inner)
+        errors = point_errors(pred, data.labels)
+        summary = summarize(errors, card.point_names, card.inner)
+        subsets = {
+            name: summarize(errors[mask], card.point_names, card.inner)
+            for name, mask in label_subsets(card.groove_type, data.labels).items()
+        }
         # Parity of the shipped ONNX graph with the torch weights it came from, in mm.
         x, frames = encode(data.profiles[:512], enc)
         torch_y = predict_normalised(model, x)
@@ -182,11 +187,24 @@ def export_run(
                 },
                 "method": "cnn-only (encoding + ONNX network + decoding, no corner correction)",
                 **summary,
+                "subsets": subsets,
                 "onnx_vs_torch_max_abs_mm": parity,
             }
         )
         write_card(card, card_path)
     return card
+
+
+def label_subsets(groove_type: str, labels: np.ndarray) -> dict[str, np.ndarray]:
+    """Named subsets of a test set that the card reports separately, as boolean masks (N,).
+
+    V-grooves: ``open_root`` (no root pass: P2, P3 and P4 all at the groove bottom, i.e. P2 and P4
+    closer than 0.01 mm) and ``root_pass``. Other groove types: none.
+    """
+    if groove_type != "vgroove":
+        return {}
+    open_root = np.linalg.norm(labels[:, 1] - labels[:, 3], axis=1) < 0.01
+    return {"open_root": open_root, "root_pass": ~open_root}
 
 
 def card_summary(card: ModelCard) -> dict[str, Any]:
