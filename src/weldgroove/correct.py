@@ -1175,6 +1175,29 @@ def _corners(
 
 
 @njit(cache=True)
+def _assign_hash(cand, n):
+    """A fingerprint of a point-to-segment assignment (for limit-cycle detection)."""
+    h = np.int64(1469598103934665603)
+    for i in range(n):
+        h = (h ^ np.int64(cand[i] + 3 + 8 * i)) * np.int64(1099511628211)
+    return h
+
+
+@njit(cache=True)
+def _fit_cost(x, z, n, models, used):
+    """Mean squared residual of the fitted points to their segment fits, mm²."""
+    ss = 0.0
+    c = 0
+    for i in range(n):
+        s = used[i]
+        if s >= 0:
+            d = _model_dist(models[s], x[i], z[i])
+            ss += d * d
+            c += 1
+    return ss / c if c > 0 else np.inf
+
+
+@njit(cache=True)
 def _correct_kernel(
     x, z, init, seg_lo, seg_hi, seg_curve, seg_anchor, corner_a, corner_b, tangent_at, bead, prm
 ):
@@ -1206,6 +1229,9 @@ def _correct_kernel(
     delta = np.inf
     lock = np.full(S, -1, np.int64)
     cand = np.full(n, -2, np.int64)
+    hist_hash = np.zeros(max_iter + 1, np.int64)
+    hist_cost = np.full(max_iter + 1, np.inf)
+    hist_cur = np.zeros((max_iter + 1, K, 2))
     damped = False
     step_mm = prm[24]
     p2 = seg_lo[bead]
@@ -1253,6 +1279,84 @@ def _correct_kernel(
             delta = 0.0
             converged = True
             break
+        if not same:
+            # Limit cycles: the assignment returns to that of an earlier round (a point that
+            # enters the bead moves P2, which pushes it out again). Keep the state of the cycle
+            # whose fits explain their points best, and stop.
+            h = _assign_hash(cand, n)
+            hist_hash[it] = h
+            hist_cost[it] = _fit_cost(x, z, n, models, used)
+            hist_cur[it, :, :] = cur
+            m = -1
+            amp = 0.0
+            for j in range(1, it - 1):
+                if hist_hash[j] == h:
+                    m = j
+                    for q in range(j, it):
+                        if hist_cost[q] < hist_cost[m]:
+                            m = q
+                    for q in range(j, it + 1):
+                        for k in range(K):
+                            amp = max(
+                                amp,
+                                math.hypot(
+                                    hist_cur[q, k, 0] - hist_cur[j, k, 0],
+                                    hist_cur[q, k, 1] - hist_cur[j, k, 1],
+                                ),
+                            )
+                    break
+            if m >= 0:
+                cur[:, :] = hist_cur[m]
+                for i in range(n):
+                    cand[i] = -2
+                _fit_segments(
+                    x,
+                    z,
+                    n,
+                    cur,
+                    seg_lo,
+                    seg_hi,
+                    seg_curve,
+                    seg_anchor,
+                    prm,
+                    models,
+                    line_models,
+                    rms,
+                    cnts,
+                    used,
+                    lock,
+                    gsl,
+                    gsh,
+                    cand,
+                )
+                apex = _corners(
+                    x,
+                    z,
+                    n,
+                    cur,
+                    models,
+                    line_models,
+                    corner_a,
+                    corner_b,
+                    bead,
+                    seg_lo,
+                    seg_hi,
+                    used,
+                    prm,
+                    new,
+                    corrected,
+                    csin,
+                    allow_apex,
+                    tangent_at,
+                )
+                for k in range(K):
+                    if math.isfinite(new[k, 0]) and math.isfinite(new[k, 1]):
+                        cur[k, 0] = new[k, 0]
+                        cur[k, 1] = new[k, 1]
+                # Not converged: the cycle's size is reported as the last move.
+                delta = amp
+                converged = amp < tol
+                break
         if it == 3:
             # From here on each curved segment keeps the model it has now (no line/circle flips).
             for s in range(S):

@@ -94,7 +94,12 @@ class ExtractorParams:
     min_coverage : float
         Every segment needs at least this coverage for ``ok`` (the bead of an open V root excepted).
     max_segment_rms_mm : float
-        Every fitted segment's RMS residual must stay below this for ``ok``.
+        Every fitted segment's RMS residual must stay below this for ``ok`` (ground bevels are
+        wavy by up to a few tenths of a mm).
+    max_bead_rms_mm : float
+        The bead's fit must stay below this for ``ok``: the bead is a smooth arc, and a larger
+        residual means toe fillets or reflections in its fit, which misplace P2 and P4 (on the
+        simulated test set the bead RMS is the evidence most correlated with the P2 error).
     min_corner_sin : float
         |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
     max_noise_share : float
@@ -118,6 +123,7 @@ class ExtractorParams:
     min_depth_mm: float = 1.0
     min_coverage: float = 0.5
     max_segment_rms_mm: float = 0.25
+    max_bead_rms_mm: float = 0.05
     min_corner_sin: float = 0.17
     max_noise_share: float = 0.3
     max_ok_shift_mm: float = 2.0
@@ -133,6 +139,7 @@ class ExtractorParams:
             "max_abs_mm",
             "flat_tol_mm",
             "max_segment_rms_mm",
+            "max_bead_rms_mm",
             "max_ok_shift_mm",
             "agree_mm",
         ):
@@ -275,10 +282,9 @@ def decide_status(
                 f"segment {s} covered {cov:.0%}, below {params.min_coverage:.0%}"
             )
         r = corr.segment_rms[s]
-        if not (r <= params.max_segment_rms_mm):
-            return Status.LOW_CONFIDENCE, (
-                f"segment {s} fit rms {r:.3f} mm above {params.max_segment_rms_mm} mm"
-            )
+        lim = params.max_bead_rms_mm if s == "bead" else params.max_segment_rms_mm
+        if not (r <= lim):
+            return Status.LOW_CONFIDENCE, f"segment {s} fit rms {r:.3f} mm above {lim} mm"
     for k, s in enumerate(corr.corner_sin):
         if np.isfinite(s) and s < params.min_corner_sin:
             return Status.LOW_CONFIDENCE, (
