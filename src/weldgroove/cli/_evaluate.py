@@ -203,7 +203,101 @@ def demo(
         )
 
 
+def seam(
+    data: Path = typer.Argument(
+        ..., help="Scan dataset (.h5) with one pose per profile, in scan order."
+    ),
+    out: Path = typer.Option(..., "--out", "-o", help="Seam path CSV."),
+    method: str = typer.Option("cnn", "--method", help="cnn | cnn-only | ransac | derivative."),
+    model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or ONNX path."),
+    spacing: float = typer.Option(2.0, "--spacing", min=0.01, help="Path step along the seam, mm."),
+    closed: bool | None = typer.Option(
+        None, "--closed/--open", help="Closed loop (default: when the scan covers ≥ 350° of φ)."
+    ),
+    plot: Path | None = typer.Option(None, "--plot", help="Also draw the path (PNG)."),
+) -> None:
+    """Turn a scan of a joint into the robot's seam path: extract every profile's feature points,
+    map them to world coordinates through the poses, fit smooth curves, and write the root-centre
+    path with its tangent, approach direction, groove width and depth.
+
+    Example: weldgroove seam out/joint.h5 --out seam.csv --plot seam.png
+    """
+    with user_errors():
+        import numpy as np
+
+        from ..features import Status
+        from ..io.dataset import DatasetError, load_dataset
+        from ..seam import fit_seam, path_deviation, to_world
+
+        try:
+            ds = load_dataset(data)
+        except DatasetError as exc:
+            raise UserError(str(exc)) from None
+        if closed is None:
+            phi = np.asarray(ds.meta.get("phi_deg", []), float)
+            closed = bool(phi.size and np.ptp(np.unwrap(np.radians(phi))) >= np.radians(350))
+        results = _run_methods(ds.profiles, [method], model, ds.groove_type, 0)[method]
+        pts = np.stack([r.points for r in results])
+        ok = np.array([r.status is Status.OK for r in results])
+        try:
+            path = fit_seam(to_world(pts, ds.pose), valid=ok, closed=closed, spacing_mm=spacing)
+        except ValueError as exc:
+            raise UserError(f"{data}: {exc}") from None
+        cols = path.as_table()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(
+            out,
+            np.column_stack(list(cols.values())),
+            delimiter=",",
+            header=",".join(cols),
+            comments="",
+            fmt="%.5f",
+        )
+        kind = "closed" if closed else "open"
+        typer.echo(
+            f"wrote {len(path.s)} stations over {path.s[-1]:.0f} mm ({kind}) "
+            f"from {path.used.sum()} of {len(ds)} profiles to {out}"
+        )
+        truth = to_world(ds.features, ds.pose)
+        if np.isfinite(truth).all():
+            dev = path_deviation(path, truth[:, 2])
+            typer.echo(
+                f"root-centre path vs simulated truth: rms {dev['rms_mm']:.3f} mm, "
+                f"p95 {dev['p95_mm']:.3f} mm, max {dev['max_mm']:.3f} mm"
+            )
+        if plot is not None:
+            _plot_seam(path, plot)
+            typer.echo(f"wrote {plot}")
+
+
+def _plot_seam(path, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    r = path.root
+    ax.plot(*r.T, "-", color="tab:red", label="root centre P3 (fitted)")
+    ax.plot(*path.points[:, 0].T, "-", color="0.5", lw=0.8, label="P1 / P5")
+    ax.plot(*path.points[:, -1].T, "-", color="0.5", lw=0.8)
+    step = max(len(r) // 40, 1)
+    ax.quiver(
+        *r[::step].T, *(-10 * path.approach[::step]).T, color="tab:blue", lw=0.6, label="torch axis"
+    )
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
 def register(app: typer.Typer) -> None:
-    """Add ``bench`` and ``demo``."""
+    """Add ``bench``, ``demo`` and ``seam``."""
     app.command()(bench)
     app.command()(demo)
+    app.command()(seam)

@@ -1,0 +1,70 @@
+"""Seam path: world mapping, smoothing with outlier rejection, closed loops, the CLI."""
+
+import numpy as np
+import pytest
+
+from weldgroove.seam import fit_seam, path_deviation, to_world
+
+
+def test_to_world_applies_the_pose():
+    pose = np.eye(4)
+    pose[:3, :3] = [[0, 0, 1], [1, 0, 0], [0, 1, 0]]  # sensor x -> world y, sensor z -> world x
+    pose[:3, 3] = [10, 20, 30]
+    w = to_world(np.array([[[1.0, 2.0]]]), pose[None])
+    assert np.allclose(w[0, 0], [10 + 2, 20 + 1, 30 + 0])
+
+
+def _circle(n, r=500.0):
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    root = np.c_[r * np.cos(a), r * np.sin(a), np.zeros(n)]
+    radial = np.c_[np.cos(a), np.sin(a), np.zeros(n)]
+    up = np.array([0.0, 0.0, 8.0])
+    p5 = root + 10 * radial + up  # groove mouth 6 mm wide, 8 mm above the root
+    p1 = p5 - 6 * radial
+    return np.stack([p1, root, root, root, p5], axis=1)
+
+
+def test_closed_path_recovers_a_circle_despite_noise_and_outliers():
+    rng = np.random.default_rng(0)
+    truth = _circle(400)
+    noisy = truth + rng.normal(0, 0.1, truth.shape)
+    noisy[::25, 2] += [0, 0, 6.0]  # 16 wrong profiles
+    path = fit_seam(noisy, closed=True, spacing_mm=5.0)
+    assert path.closed and not path.used[::25].any()
+    dev = path_deviation(path, truth[:, 2])
+    # 0.1 mm noise per axis is 0.17 mm in 3D: the fitted path stays closer to the truth than that
+    assert dev["rms_mm"] < 0.1 and dev["max_mm"] < 0.3
+    assert path.used.sum() >= 400 - 16 - 8  # the outliers go, almost all good profiles stay
+    assert np.allclose(np.linalg.norm(path.root, axis=1), 500.0, atol=0.3)
+    # unit tangents along the circle, approach points away from the root into the mouth
+    assert np.allclose(np.linalg.norm(path.tangent, axis=1), 1)
+    assert np.abs((path.tangent * path.root).sum(1)).max() / 500 < 0.01
+    assert (path.approach[:, 2] > 0.5).all()
+    assert np.allclose(path.depth, 8.0, atol=0.2) and np.allclose(path.width, 6.0, atol=0.2)
+    assert path.s[-1] == pytest.approx(2 * np.pi * 500 - 5.0, abs=6.0)
+    cols = path.as_table()
+    assert {"s", "p3_x", "t_z", "a_x", "width", "depth"} <= set(cols)
+
+
+def test_open_path_and_errors():
+    truth = _circle(200)[:100]
+    path = fit_seam(truth, closed=False, spacing_mm=2.0)
+    assert not path.closed and path_deviation(path, truth[:, 2])["max_mm"] < 0.01
+    with pytest.raises(ValueError, match="at least 8"):
+        fit_seam(truth[:5])
+    with pytest.raises(ValueError, match="spacing"):
+        fit_seam(truth, spacing_mm=0)
+
+
+def test_seam_from_a_simulated_joint_scan_follows_the_truth(tmp_path):
+    from weldgroove.io.dataset import load_dataset
+    from weldgroove.simulate.config import load_config
+    from weldgroove.simulate.generate import generate_dataset
+
+    path = tmp_path / "joint.h5"
+    generate_dataset(load_config("test"), path, 90, seed=3, scan="full")
+    ds = load_dataset(path)
+    world = to_world(ds.features, ds.pose)
+    seam = fit_seam(world, closed=True, spacing_mm=5.0)
+    # a 90-pose scan (~50 mm between poses) is followed within a few hundredths of a millimetre
+    assert path_deviation(seam, world[:, 2])["max_mm"] < 0.05
