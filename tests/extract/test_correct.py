@@ -192,3 +192,24 @@ def test_smooth_share_tells_a_plate_from_a_groove(make_tjoint):
     arc = np.c_[s, 250 + np.sqrt(300**2 - s**2) - 300]
     assert smooth_share(arc) > 0.99
     assert smooth_share(make_tjoint().profile) < 0.8
+
+
+def test_ghost_cluster_behind_the_bevel_is_not_fitted(make_tjoint):
+    """Heavy reflection: most of the bevel replaced by a ghost cluster 3-6 mm behind it (inside
+    the metal, where the camera cannot see). The ghosts outnumber the remaining bevel points, so a
+    robust fit alone would follow them; the visibility test against the corner polyline does not."""
+    rng = np.random.default_rng(11)
+    g = make_tjoint(psi=105.0, phi_g=45.0, w_r=6.0)
+    p = _noisy(g.profile, rng)
+    valid = np.isfinite(p).all(axis=1)
+    bevel = np.flatnonzero(
+        valid & (p[:, 0] > g.truth[0, 0] + 1.0) & (p[:, 0] < g.truth[1, 0] - 1.0)
+    )
+    ghost = bevel[::3][: 2 * len(bevel) // 3]
+    ghost = np.union1d(ghost, bevel[1::3])
+    p[ghost, 1] += rng.uniform(3.0, 6.0, len(ghost))
+    assert len(ghost) > 0.6 * len(bevel)
+    res = correct_corners(p, g.truth + 0.7, "tjoint")
+    assert not res.rejected, res.reason
+    assert res.noise_mask[ghost].mean() == 1.0
+    np.testing.assert_allclose(res.points, g.truth, atol=0.1)

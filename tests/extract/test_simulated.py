@@ -1,0 +1,92 @@
+"""Correction on the simulator's profiles (ghosts, spikes, toe fillets, wavy bevels), from a
+CNN-like start (the true points ±1 mm), and the metrics.json of ``weldgroove evaluate``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from weldgroove.cli import app
+from weldgroove.evaluate.metrics import method_metrics
+from weldgroove.extract import FeatureExtractor
+from weldgroove.features import Status
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    dataset = pytest.importorskip("weldgroove.io.dataset")
+    out = tmp_path_factory.mktemp("sim") / "test.h5"
+    res = CliRunner().invoke(
+        app,
+        ["simulate", "--n", "60", "--distribution", "test", "--seed", "4242", "--out", str(out)],
+    )
+    if res.exit_code != 0:
+        pytest.skip(f"simulator unavailable: {res.output[-300:]}")
+    return out, dataset.load_dataset(out)
+
+
+class _Rows:
+    """Perturbed truth by row (the extractor keeps the batch order)."""
+
+    groove_type = "tjoint"
+
+    def __init__(self, init):
+        self.init = init
+        self.i = 0
+
+    def predict(self, profiles):
+        out = self.init[self.i : self.i + len(profiles)]
+        self.i += len(profiles)
+        return out
+
+
+def test_correction_on_simulated_profiles(simulated):
+    _, ds = simulated
+    profiles = np.asarray(ds.profiles, float)
+    truth = np.asarray(ds.features, float)
+    rng = np.random.default_rng(0)
+    init = truth + rng.uniform(-1.0, 1.0, truth.shape)
+    res = FeatureExtractor(model=_Rows(init)).batch(profiles)
+    pred = np.stack([r.points for r in res])
+    m = method_metrics(pred, truth, [r.status for r in res], ds.attrs["point_names"])
+    # Measured on this set (seed 4242): ok 54 of 60, inner mean 0.085 mm among them.
+    assert m["wrong_ok_rate"] == 0.0
+    assert m["ok_rate"] >= 0.75
+    assert m["inner_ok"]["mean_mm"] <= 0.15
+    assert m["all_ok"]["p95_mm"] <= 0.45
+    # The corrected points beat the ±1 mm start (mean error ≈ 0.77 mm) by far.
+    start = np.hypot(*(init - truth).transpose(2, 0, 1))
+    assert m["all"]["mean_mm"] < 0.4 * start.mean()
+    assert all(r.status in Status for r in res)
+
+
+def test_evaluate_cli_writes_documented_metrics(simulated, tmp_path):
+    path, _ = simulated
+    out = tmp_path / "ev"
+    res = CliRunner().invoke(
+        app,
+        [
+            "evaluate",
+            str(path),
+            "--method",
+            "ransac",
+            "--out",
+            str(out),
+            "--limit",
+            "12",
+            "--no-progress",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    m = json.loads((out / "metrics.json").read_text())
+    r = m["methods"]["ransac"]
+    for key in ("inner", "all"):
+        assert {"mean_mm", "p50_mm", "p95_mm", "max_mm"} <= set(r[key])
+    assert set(r["points"]) == {"P1", "P2", "P3", "P4", "P5"}
+    assert set(r["status_counts"]) == {s.value for s in Status}
+    assert sum(r["status_counts"].values()) == 12
+    assert 0.0 <= r["wrong_ok_rate"] <= 1.0
+    assert (out / "features_ransac.csv").exists()
