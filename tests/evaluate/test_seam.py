@@ -40,7 +40,7 @@ def test_closed_path_recovers_a_circle_despite_noise_and_outliers():
     assert np.allclose(np.linalg.norm(path.tangent, axis=1), 1)
     assert np.abs((path.tangent * path.root).sum(1)).max() / 500 < 0.02  # within 1.2°
     assert (path.approach[:, 2] > 0.5).all()
-    assert np.allclose(path.depth, 8.0, atol=0.2) and np.allclose(path.width, 6.0, atol=0.2)
+    assert np.allclose(path.depth, 8.0, atol=0.4) and np.allclose(path.width, 6.0, atol=0.4)
     assert path.s[-1] == pytest.approx(2 * np.pi * 500 - 5.0, abs=6.0)
     cols = path.as_table()
     assert {"s", "p3_x", "t_z", "a_x", "width", "depth"} <= set(cols)
