@@ -83,6 +83,10 @@ class CorrectionParams:
         toe fillet is left out while a sharp corner keeps its points.
     step_mm : float
         Damping: no corner moves more than this in one round.
+    open_root_mm : float
+        V-groove: with the initial P2 and P4 between ``apex_mm`` and this apart, the correction
+        runs twice — as given and as an open root (P2 = P3 = P4 at their mean) — and keeps the
+        better one (not rejected, then smaller residual).
     behind_mm : float
         Ghost test: a point between P1 and PK lying more than this behind the corner polyline
         (farther from the sensor, where the metal hides it) is not fitted and is flagged as noise.
@@ -160,6 +164,7 @@ class CorrectionParams:
     guard_floor_mm: float = 0.03
     step_mm: float = 1.0
     apex_mm: float = 1.5
+    open_root_mm: float = 3.5
     behind_mm: float = 1.5
 
     def __post_init__(self) -> None:
@@ -1820,9 +1825,26 @@ def correct_corners(
     if not np.isfinite(init).all():
         return _empty_result(p, init, groove, 6)
     t = _tables(groove)
+    pc = p if p.flags.c_contiguous else np.ascontiguousarray(p)
+    out = _run(pc, np.ascontiguousarray(init), t, params, groove)
+    if out is None:
+        return _empty_result(p, init, groove, 7)
+    p2, p4 = t.seg_lo[t.bead], t.seg_hi[t.bead]
+    width = float(np.hypot(*(init[p4] - init[p2])))
+    if groove.name == "vgroove" and params.apex_mm <= width < params.open_root_mm:
+        # An open V root (P2 = P3 = P4) or a narrow bead? Try both, keep the better fit.
+        alt = init.copy()
+        alt[[p2, 2, p4]] = init[[p2, 2, p4]].mean(axis=0)
+        out2 = _run(pc, alt, t, params, groove)
+        if out2 is not None and _better(out2, out):
+            out = out2
+    return _result(p, init, groove, t, out)
+
+
+def _run(p, init, t, params, groove):
     enough, _n_valid, out = _correct_profile(
-        p if p.flags.c_contiguous else np.ascontiguousarray(p),
-        init if init.flags.c_contiguous else np.ascontiguousarray(init),
+        p,
+        init,
         t.seg_lo,
         t.seg_hi,
         t.seg_curve,
@@ -1834,8 +1856,18 @@ def correct_corners(
         params._array(),
         params.min_segment_points * len(groove.segment_names),
     )
-    if not enough:
-        return _empty_result(p, init, groove, 7)
+    return out if enough else None
+
+
+def _better(a, b) -> bool:
+    """Is kernel output ``a`` a better correction than ``b``? Not rejected first, then residual."""
+    rej_a, rej_b = a[14] != 0, b[14] != 0
+    if rej_a != rej_b:
+        return bool(rej_b)
+    return bool(a[11] < b[11])
+
+
+def _result(p, init, groove, t, out) -> CorrectionResult:
     (
         last_move,
         pts,

@@ -266,6 +266,12 @@ def evaluate(
                     Console(stderr=True).print(f"skipping {name}: {exc}")
                     continue
                 raise
+            fx_groove = getattr(getattr(fx, "groove", None), "name", None)
+            if fx_groove is not None and fx_groove != groove.name:
+                raise UserError(
+                    f"{model}: a {fx_groove!r} model cannot be evaluated on {data}, a "
+                    f"{groove.name!r} dataset"
+                )
             results, wall = _run(fx, profiles, f"evaluate ({name})", console)
             pred, statuses = results_arrays(results)
             m = method_metrics(pred, truth, statuses, groove.point_names, groove.inner, wrong_mm)
