@@ -294,6 +294,9 @@ class CorrectionResult:
         Largest corner movement in the last round (below ``tol_mm`` when converged).
     guard_mm : dict of str to (float, float)
         Final guard bands of each segment at its first and last corner, mm.
+    corner_gap_mm : ndarray, shape (K,)
+        Distance of each corrected point from the nearest valid profile point, mm: how far it was
+        extrapolated (under a toe fillet, across a dropout).
     """
 
     points: np.ndarray
@@ -316,6 +319,7 @@ class CorrectionResult:
     apex: bool = False
     last_move_mm: float = float("nan")
     guard_mm: dict[str, tuple[float, float]] = field(default_factory=dict)
+    corner_gap_mm: np.ndarray | None = None
 
     @property
     def shift_mm(self) -> np.ndarray:
@@ -1568,6 +1572,7 @@ def _correct_kernel(
         reason,
         apex,
         np.stack((gl, gh), axis=1),
+        dmin,
     )
 
 
@@ -1679,6 +1684,7 @@ def _correct_profile(
                 7,
                 False,
                 np.zeros((seg_lo.shape[0], 2)),
+                np.full(init.shape[0], np.nan),
             ),
         )
     out = _correct_kernel(
@@ -1726,6 +1732,7 @@ def _correct_profile(
             out[14],
             out[15],
             out[16],
+            out[17],
         ),
     )
 
@@ -1886,6 +1893,7 @@ def _result(p, init, groove, t, out) -> CorrectionResult:
         reason,
         apex,
         guards,
+        gaps,
     ) = out
     segs = groove.segment_names
     rejected = reason != 0
@@ -1910,6 +1918,7 @@ def _result(p, init, groove, t, out) -> CorrectionResult:
         apex=bool(apex),
         last_move_mm=float(last_move),
         guard_mm={s: (float(guards[i, 0]), float(guards[i, 1])) for i, s in enumerate(segs)},
+        corner_gap_mm=gaps.copy(),
     )
 
 

@@ -100,6 +100,9 @@ class ExtractorParams:
         The bead's fit must stay below this for ``ok``: the bead is a smooth arc, and a larger
         residual means toe fillets or reflections in its fit, which misplace P2 and P4 (on the
         simulated test set the bead RMS is the evidence most correlated with the P2 error).
+    max_corner_gap_mm : float
+        The inner corners (P2, P4) must lie within this of a valid point for ``ok``: a corner
+        extrapolated farther under a toe fillet or across a dropout is poorly determined.
     min_corner_sin : float
         |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
     max_noise_share : float
@@ -124,9 +127,10 @@ class ExtractorParams:
     min_coverage: float = 0.5
     max_segment_rms_mm: float = 0.25
     max_bead_rms_mm: float = 0.05
+    max_corner_gap_mm: float = 1.2
     min_corner_sin: float = 0.17
     max_noise_share: float = 0.3
-    max_ok_shift_mm: float = 2.0
+    max_ok_shift_mm: float = 2.5
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
 
@@ -140,6 +144,7 @@ class ExtractorParams:
             "flat_tol_mm",
             "max_segment_rms_mm",
             "max_bead_rms_mm",
+            "max_corner_gap_mm",
             "max_ok_shift_mm",
             "agree_mm",
         ):
@@ -285,6 +290,14 @@ def decide_status(
         lim = params.max_bead_rms_mm if s == "bead" else params.max_segment_rms_mm
         if not (r <= lim):
             return Status.LOW_CONFIDENCE, f"segment {s} fit rms {r:.3f} mm above {lim} mm"
+    if corr.corner_gap_mm is not None:
+        for k in groove.inner:
+            gap = float(corr.corner_gap_mm[k])
+            if gap > params.max_corner_gap_mm:
+                return Status.LOW_CONFIDENCE, (
+                    f"{names[k]} lies {gap:.2f} mm from the nearest point (> "
+                    f"{params.max_corner_gap_mm} mm): extrapolated under a fillet or a gap"
+                )
     for k, s in enumerate(corr.corner_sin):
         if np.isfinite(s) and s < params.min_corner_sin:
             return Status.LOW_CONFIDENCE, (
