@@ -83,6 +83,9 @@ class CorrectionParams:
         toe fillet is left out while a sharp corner keeps its points.
     step_mm : float
         Damping: no corner moves more than this in one round.
+    outer_max_points : int
+        An outer segment with more candidate points is fitted on every k-th of them (k the
+        smallest stride that leaves at most this many): speed, at no cost to the corners.
     open_root_mm : float
         V-groove: with the initial P2 and P4 between ``apex_mm`` and this apart, the correction
         runs twice — as given and as an open root (P2 = P3 = P4 at their mean) — and keeps the
@@ -165,6 +168,7 @@ class CorrectionParams:
     step_mm: float = 1.0
     apex_mm: float = 1.5
     open_root_mm: float = 3.5
+    outer_max_points: int = 80
     behind_mm: float = 1.5
 
     def __post_init__(self) -> None:
@@ -230,6 +234,8 @@ class CorrectionParams:
                 self.step_mm,
                 self.apex_mm,
                 self.behind_mm,
+                self.open_root_mm,
+                self.outer_max_points,
             ],
             dtype=np.float64,
         )
@@ -911,6 +917,7 @@ def _fit_segments(
     min_curve_rms = prm[11]
     rmin = prm[12]
     rmax = prm[13]
+    max_outer = int(prm[28])
     S = seg_lo.shape[0]
     nc = np.full(n, -1, np.int64)
     idx = np.empty(cur.shape[0], np.int64)
@@ -996,13 +1003,21 @@ def _fit_segments(
     for s in range(S):
         if not changed[s]:
             continue
+        # Long outer surfaces are fitted on every stride-th point: their fits are far better
+        # determined than the corners need, and they dominate the cost.
+        stride = 1
+        if (seg_lo[s] < 0 or seg_hi[s] < 0) and counts[s] > max_outer:
+            stride = (counts[s] + max_outer - 1) // max_outer
         c = 0
+        j = 0
         for i in range(n):
             if nc[i] == s:
-                bx[c] = x[i]
-                bz[c] = z[i]
-                bi[c] = i
-                c += 1
+                if j % stride == 0:
+                    bx[c] = x[i]
+                    bz[c] = z[i]
+                    bi[c] = i
+                    c += 1
+                j += 1
         models[s, 0] = -1.0
         line_models[s, 0] = -1.0
         rms[s] = np.nan

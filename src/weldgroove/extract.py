@@ -102,7 +102,9 @@ class ExtractorParams:
         simulated test set the bead RMS is the evidence most correlated with the P2 error).
     max_corner_gap_mm : float
         The inner corners (P2, P4) must lie within this of a valid point for ``ok``: a corner
-        extrapolated farther under a toe fillet or across a dropout is poorly determined.
+        extrapolated farther under a toe fillet or across a dropout is poorly determined. Nor is a
+        result whose bevel (V-groove: either bevel) does not join its fit within
+        ``correction.guard_max_mm`` of P2 / P4.
     min_corner_sin : float
         |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
     max_noise_share : float
@@ -130,7 +132,7 @@ class ExtractorParams:
     max_corner_gap_mm: float = 1.2
     min_corner_sin: float = 0.17
     max_noise_share: float = 0.3
-    max_ok_shift_mm: float = 2.5
+    max_ok_shift_mm: float = 2.0
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
 
@@ -290,6 +292,17 @@ def decide_status(
         lim = params.max_bead_rms_mm if s == "bead" else params.max_segment_rms_mm
         if not (r <= lim):
             return Status.LOW_CONFIDENCE, f"segment {s} fit rms {r:.3f} mm above {lim} mm"
+    g_max = params.correction.guard_max_mm
+    seg = groove.segment_names
+    b = seg.index("bead")
+    for s, end in ((seg[b - 1], 1), (seg[b + 1], 0)):
+        g = corr.guard_mm.get(s, (0.0, 0.0))[end]
+        if g >= g_max and not corr.apex:
+            corner = names[groove.inner[0] if end == 1 else groove.inner[1]]
+            return Status.LOW_CONFIDENCE, (
+                f"segment {s} does not join its fit within {g_max} mm of {corner}: the corner "
+                "is extrapolated"
+            )
     if corr.corner_gap_mm is not None:
         for k in groove.inner:
             gap = float(corr.corner_gap_mm[k])
