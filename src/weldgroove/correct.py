@@ -381,6 +381,12 @@ def _tables(groove: GrooveType) -> _Tables:
 # --------------------------------------------------------------------------------------------
 # numba kernels
 # --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _hyp(a, b):
+    """sqrt(a² + b²) without math.hypot's overflow care (coordinates are bounded mm values)."""
+    return math.sqrt(a * a + b * b)
+
+
 @njit(cache=True)
 def _tls(x, z, keep, n):
     """TLS line of the kept points: (ok, mx, mz, ux, uz, rms, count); u has ux >= 0."""
@@ -414,7 +420,7 @@ def _tls(x, z, keep, n):
     if ux < 0.0:
         ux = -ux
         uz = -uz
-    lam = 0.5 * (sxx + szz) - math.hypot(0.5 * (sxx - szz), sxz)
+    lam = 0.5 * (sxx + szz) - _hyp(0.5 * (sxx - szz), sxz)
     if lam < 0.0:
         lam = 0.0
     return True, mx, mz, ux, uz, math.sqrt(lam / cnt), cnt
@@ -510,7 +516,7 @@ def _gauss_newton(x, z, keep, n, cx, cz, r):
             if keep[i]:
                 dx = x[i] - ox - cx
                 dz = z[i] - oz - cz
-                d = math.hypot(dx, dz)
+                d = _hyp(dx, dz)
                 if d == 0.0:
                     continue
                 cnt += 1
@@ -546,7 +552,7 @@ def _gauss_newton(x, z, keep, n, cx, cz, r):
     cnt = 0
     for i in range(n):
         if keep[i]:
-            res = math.hypot(x[i] - ox - cx, z[i] - oz - cz) - r
+            res = _hyp(x[i] - ox - cx, z[i] - oz - cz) - r
             ss += res * res
             cnt += 1
     return True, cx + ox, cz + oz, r, math.sqrt(ss / cnt), cnt
@@ -624,7 +630,7 @@ def _robust_circle(x, z, n, keep, trim_k, floor):
         if not ok:
             break
         for i in range(n):
-            r[i] = abs(math.hypot(x[i] - cx, z[i] - cz) - rad)
+            r[i] = abs(_hyp(x[i] - cx, z[i] - cz) - rad)
         if not _threshold_keep(r, keep, n, trim_k, floor):
             break
         ok, cx, cz, rad, rms, cnt = _gauss_newton(x, z, keep, n, cx, cz, rad)
@@ -638,7 +644,7 @@ def _model_dist(mod, px, pz):
     if k == 0:
         return abs(-(px - mod[1]) * mod[4] + (pz - mod[2]) * mod[3])
     if k == 1:
-        return abs(math.hypot(px - mod[1], pz - mod[2]) - mod[3])
+        return abs(_hyp(px - mod[1], pz - mod[2]) - mod[3])
     return np.inf
 
 
@@ -686,7 +692,7 @@ def _intersect(ma, mb, refx, refz):
     if ka == 1 and kb == 1:
         dx = mb[1] - ma[1]
         dz = mb[2] - ma[2]
-        d = math.hypot(dx, dz)
+        d = _hyp(dx, dz)
         if d == 0.0 or d > ma[3] + mb[3] or d < abs(ma[3] - mb[3]):
             return False, 0.0, 0.0, 0.0
         a = (ma[3] * ma[3] - mb[3] * mb[3] + d * d) / (2.0 * d)
@@ -750,7 +756,7 @@ def _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm, gsl, gsh):
     g_lo = gsl[s]
     g_hi = gsh[s]
     if lo >= 0 and hi >= 0:
-        length = math.hypot(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1])
+        length = _hyp(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1])
         g_lo = min(g_lo, gfrac * length)
         g_hi = min(g_hi, gfrac * length)
     return i0, i1, g_lo, g_hi
@@ -766,7 +772,7 @@ def _seg_point_dist(px, pz, ax, az, bx, bz):
     if den > 0.0:
         t = ((px - ax) * ex + (pz - az) * ez) / den
         t = min(1.0, max(0.0, t))
-    return math.hypot(px - ax - t * ex, pz - az - t * ez)
+    return _hyp(px - ax - t * ex, pz - az - t * ez)
 
 
 @njit(cache=True)
@@ -777,7 +783,7 @@ def _join_distance(x, z, n, start, step, cx, cz, model, thr, g_max):
     run = 0
     first = -1
     while 0 <= i < n:
-        d = math.hypot(x[i] - cx, z[i] - cz)
+        d = _hyp(x[i] - cx, z[i] - cz)
         if d > g_max:
             break
         if _model_dist(model, x[i], z[i]) <= thr:
@@ -785,7 +791,7 @@ def _join_distance(x, z, n, start, step, cx, cz, model, thr, g_max):
                 first = i
             run += 1
             if run == 3:
-                return math.hypot(x[first] - cx, z[first] - cz)
+                return _hyp(x[first] - cx, z[first] - cz)
         else:
             run = 0
         i += step
@@ -936,7 +942,7 @@ def _fit_segments(
             if hidden[i]:
                 continue
             if lo >= 0:
-                d = math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
+                d = _hyp(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
                 if d < g_lo:
                     continue
                 if hi < 0:
@@ -947,7 +953,7 @@ def _fit_segments(
                     if d > window:
                         continue
             if hi >= 0:
-                d = math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1])
+                d = _hyp(x[i] - cur[hi, 0], z[i] - cur[hi, 1])
                 if d < g_hi:
                     continue
                 if lo < 0:
@@ -966,9 +972,9 @@ def _fit_segments(
             for i in range(i0, i1):
                 if hidden[i]:
                     continue
-                if math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1]) < prm[20]:
+                if _hyp(x[i] - cur[lo, 0], z[i] - cur[lo, 1]) < prm[20]:
                     continue
-                if math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1]) < prm[20]:
+                if _hyp(x[i] - cur[hi, 0], z[i] - cur[hi, 1]) < prm[20]:
                     continue
                 nc[i] = s
                 c += 1
@@ -1075,12 +1081,12 @@ def _bead_mid(model, p2x, p2z, p4x, p4z, cenx, cenz):
     r = model[3]
     dx = mx - cx
     dz = mz - cz
-    d = math.hypot(dx, dz)
+    d = _hyp(dx, dz)
     if d < 1e-9 * r:
         # P2, P4 diametrically opposite: take the perpendicular, towards the bead's points.
         dx = -(p4z - p2z)
         dz = p4x - p2x
-        d = math.hypot(dx, dz)
+        d = _hyp(dx, dz)
         if d == 0.0:
             return mx, mz
     ux = dx / d
@@ -1146,7 +1152,7 @@ def _corners(
                 continue
             rx = new[j, 0] - ma[1]
             rz = new[j, 1] - ma[2]
-            rr = math.hypot(rx, rz)
+            rr = _hyp(rx, rz)
             if rr == 0.0:
                 continue
             tx = -rz / rr
@@ -1260,7 +1266,7 @@ def _correct_kernel(
     step_mm = prm[24]
     p2 = seg_lo[bead]
     p4 = seg_hi[bead]
-    allow_apex = math.hypot(init[p4, 0] - init[p2, 0], init[p4, 1] - init[p2, 1]) < prm[25]
+    allow_apex = _hyp(init[p4, 0] - init[p2, 0], init[p4, 1] - init[p2, 1]) < prm[25]
     gsl = np.full(S, prm[2])
     gsh = np.full(S, prm[2])
     # First round: inner segments start with guard_frac of their length (capped), so that a
@@ -1269,7 +1275,7 @@ def _correct_kernel(
         lo = seg_lo[s]
         hi = seg_hi[s]
         if lo >= 0 and hi >= 0:
-            length = math.hypot(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1])
+            length = _hyp(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1])
             g0 = min(max(prm[2], prm[3] * length), prm[21])
             gsl[s] = g0
             gsh[s] = g0
@@ -1323,7 +1329,7 @@ def _correct_kernel(
                         for k in range(K):
                             amp = max(
                                 amp,
-                                math.hypot(
+                                _hyp(
                                     hist_cur[q, k, 0] - hist_cur[j, k, 0],
                                     hist_cur[q, k, 1] - hist_cur[j, k, 1],
                                 ),
@@ -1415,7 +1421,7 @@ def _correct_kernel(
                 continue
             # Damping: a corner moves at most step_mm per round, so one bad intermediate fit
             # cannot throw the assignment off.
-            d = math.hypot(new[k, 0] - cur[k, 0], new[k, 1] - cur[k, 1])
+            d = _hyp(new[k, 0] - cur[k, 0], new[k, 1] - cur[k, 1])
             if d > step_mm:
                 new[k, 0] = cur[k, 0] + (new[k, 0] - cur[k, 0]) * step_mm / d
                 new[k, 1] = cur[k, 1] + (new[k, 1] - cur[k, 1]) * step_mm / d
@@ -1431,7 +1437,7 @@ def _correct_kernel(
         # A corner that has run off is not coming back: stop early, the guard rejects it.
         far = False
         for k in range(K):
-            if math.hypot(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > 3.0 * max_shift:
+            if _hyp(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > 3.0 * max_shift:
                 far = True
         if far:
             break
@@ -1448,7 +1454,7 @@ def _correct_kernel(
         reason = 4
     if reason == 0:
         for k in range(K):
-            if math.hypot(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > max_shift:
+            if _hyp(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > max_shift:
                 reason = 1
                 break
     idx = np.empty(K, np.int64)
@@ -1511,7 +1517,7 @@ def _correct_kernel(
         # Points on a rounded toe (inside a guard band) sit off both fits by up to about the
         # rounding radius: only flag them when they are farther than the guard band itself.
         for k in range(K):
-            if math.hypot(x[i] - cur[k, 0], z[i] - cur[k, 1]) < 1.5 * gk[k]:
+            if _hyp(x[i] - cur[k, 0], z[i] - cur[k, 1]) < 1.5 * gk[k]:
                 t = max(thr, gk[k])
                 break
         # Beyond an outer segment's window the surface may bend away from the local fit (a
@@ -1519,11 +1525,11 @@ def _correct_kernel(
         lo = seg_lo[s]
         hi = seg_hi[s]
         if lo < 0:
-            d = math.hypot(x[i] - cur[hi, 0], z[i] - cur[hi, 1])
+            d = _hyp(x[i] - cur[hi, 0], z[i] - cur[hi, 1])
             if d > window:
                 t = thr + 0.1 * (d - window)
         if hi < 0:
-            d = math.hypot(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
+            d = _hyp(x[i] - cur[lo, 0], z[i] - cur[lo, 1])
             if seg_anchor[s] >= 0:
                 a = seg_anchor[s]
                 d = _seg_point_dist(x[i], z[i], cur[lo, 0], cur[lo, 1], cur[a, 0], cur[a, 1])
@@ -1541,7 +1547,7 @@ def _correct_kernel(
     nst = 0
     steps = np.empty(n // 4 + 1)
     for i in range(0, n - 1, 4):
-        steps[nst] = math.hypot(x[i + 1] - x[i], z[i + 1] - z[i])
+        steps[nst] = _hyp(x[i + 1] - x[i], z[i + 1] - z[i])
         nst += 1
     spacing = np.median(steps[:nst]) if nst > 0 else 0.0
     max_gap = max(3.0 * spacing, prm[19])
@@ -1553,7 +1559,7 @@ def _correct_kernel(
             continue
         j = prev[s]
         if j >= 0:
-            st = math.hypot(x[i] - x[j], z[i] - z[j])
+            st = _hyp(x[i] - x[j], z[i] - z[j])
             if st <= max_gap:
                 covered[s] += st
         prev[s] = i
@@ -1562,7 +1568,7 @@ def _correct_kernel(
         lo = seg_lo[s]
         hi = seg_hi[s]
         if lo >= 0 and hi >= 0:
-            span = math.hypot(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1]) - gl[s] - gh[s]
+            span = _hyp(cur[hi, 0] - cur[lo, 0], cur[hi, 1] - cur[lo, 1]) - gl[s] - gh[s]
         else:
             span = span_outer
         if span <= spacing:
@@ -1617,7 +1623,7 @@ def _smooth_share(x, z, tol):
             break
         c = 0
         for i in range(n):
-            d = abs(math.hypot(x[i] - cx, z[i] - cz) - r)
+            d = abs(_hyp(x[i] - cx, z[i] - cz) - r)
             keep[i] = d <= 3.0 * tol
             if d <= tol:
                 c += 1
@@ -1645,6 +1651,8 @@ def smooth_share(profile: np.ndarray, tol_mm: float = 0.3) -> float:
     """
     p = np.asarray(profile, dtype=np.float64)
     v = p[np.isfinite(p).all(axis=1)]
+    # Every 4th point decides "one line or circle?" as well as all of them, at a quarter the cost.
+    v = v[::4] if len(v) >= 160 else v
     return float(
         _smooth_share(np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), tol_mm)
     )

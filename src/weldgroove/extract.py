@@ -426,7 +426,31 @@ class FeatureExtractor:
     # ------------------------------------------------------------------------------------------
     def __call__(self, profile: np.ndarray) -> GrooveFeatures:
         """Feature points of one profile (M, 2) mm. Never raises on bad profile data."""
-        return self.batch([profile])[0]
+        t0 = time.perf_counter()
+        prm = self.params
+        k = self.groove.num_points
+        p, m, n_valid, msg = prepare_profile(profile, self.mirror, prm.max_abs_mm)
+        if p is None:
+            return self._fail(Status.INVALID_INPUT, k, m, msg, t0)
+        if n_valid < prm.min_valid_points:
+            return self._fail(
+                Status.TOO_FEW_POINTS,
+                k,
+                m,
+                f"{n_valid} valid points, need {prm.min_valid_points}",
+                t0,
+            )
+        t1 = time.perf_counter()
+        initial = np.asarray(self.model.predict(p[None]), dtype=np.float64)
+        t2 = time.perf_counter()
+        if initial.shape != (1, k, 2):
+            raise ValueError(
+                f"{type(self.model).__name__}.predict returned shape {initial.shape}, "
+                f"expected {(1, k, 2)}"
+            )
+        res = self._finish(p, initial[0], n_valid, (t1 - t0) * 1e3, (t2 - t1) * 1e3)
+        res.timings_ms["total"] = (time.perf_counter() - t0) * 1e3
+        return res
 
     def batch(self, profiles: np.ndarray | Sequence[np.ndarray]) -> list[GrooveFeatures]:
         """Feature points of many profiles: one batched network call, then per-profile correction.
@@ -481,10 +505,8 @@ class FeatureExtractor:
                 )
             for (i, p, n_valid, prep_ms), init in zip(group, initial, strict=True):
                 out[i] = self._finish(p, init, n_valid, prep_ms, cnn_ms)
-        if len(items) == 1:
-            only = out[0]
-            assert only is not None
-            only.timings_ms["total"] = (time.perf_counter() - t_start) * 1e3
+        if len(items) == 1 and out[0] is not None:
+            out[0].timings_ms["total"] = (time.perf_counter() - t_start) * 1e3
         return [r for r in out if r is not None]
 
     # ------------------------------------------------------------------------------------------
