@@ -37,13 +37,20 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numba import njit
 
-from .correct import CorrectionParams, CorrectionResult, correct_corners, smooth_share, warmup
+from .correct import (
+    REASONS,
+    CorrectionParams,
+    CorrectionResult,
+    correct_corners,
+    smooth_share,
+    warmup,
+)
 from .features import GrooveFeatures, Status, failed
 from .grooves import GrooveType, get_groove
 
@@ -114,6 +121,11 @@ class ExtractorParams:
         (one of the two is off); farther than ``correction.max_shift_mm`` is rejected.
     agree_mm : float
         ``cnn-only``: the CNN's points must lie within this of the corrected ones for ``ok``.
+    retry_shift_mm : float
+        ``cnn``: when the guard rejected a correction for moving too far, it is run again allowed
+        to move this far; a converged result with acceptable evidence is returned as
+        ``low_confidence`` (never ``ok``), otherwise the network's estimate as
+        ``correction_rejected``. 0 disables the retry.
     max_last_move_mm : float
         A correction that hit its iteration cap is still ``ok`` if its last round moved no corner
         more than this (a limit cycle between two point assignments, well inside the accuracy).
@@ -135,6 +147,7 @@ class ExtractorParams:
     max_ok_shift_mm: float = 2.0
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
+    retry_shift_mm: float = 8.0
 
     def __post_init__(self) -> None:
         if self.min_valid_points < 3:
@@ -547,8 +560,30 @@ class FeatureExtractor:
                 timings,
             )
             return res
-        corr = correct_corners(p, init, groove, self.params.correction)
-        status, msg = decide_status(corr, groove, n_valid, self.params, self.method)
+        prm = self.params
+        corr = correct_corners(p, init, groove, prm.correction)
+        status, msg = decide_status(corr, groove, n_valid, prm, self.method)
+        if (
+            self.method == "cnn"
+            and corr.rejected
+            and corr.reason == REASONS[1]
+            and prm.retry_shift_mm > prm.correction.max_shift_mm
+        ):
+            # The network was far off for some corner. A correction allowed to travel farther
+            # often finds the groove (measured: most of these converge to within 0.4 mm), but
+            # that is exactly the divergence the guard is for: such a result is never ok.
+            wide = replace(prm.correction, max_shift_mm=prm.retry_shift_mm)
+            corr2 = correct_corners(p, init, groove, wide)
+            status2, msg2 = decide_status(corr2, groove, n_valid, prm, self.method)
+            if corr2.converged and status2 in (Status.OK, Status.LOW_CONFIDENCE):
+                k = int(np.argmax(corr2.shift_mm))
+                corr = corr2
+                status = Status.LOW_CONFIDENCE
+                msg = (
+                    f"correction moved {groove.point_names[k]} {corr2.shift_mm[k]:.2f} mm from "
+                    f"the network's estimate (more than max_shift_mm "
+                    f"{prm.correction.max_shift_mm} mm)" + (f"; {msg2}" if msg2 else "")
+                )
         if status is not Status.OK:
             # Checked only here: an ok groove (depth, corner angles) cannot be a lone line.
             flat = self._flat(p)
