@@ -1597,7 +1597,7 @@ def _correct_kernel(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _smooth_share(x, z, tol):
     """Largest share of the points within ``tol`` of one robust line or one robust circle."""
     n = x.shape[0]
@@ -1658,7 +1658,7 @@ def smooth_share(profile: np.ndarray, tol_mm: float = 0.3) -> float:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _correct_profile(
     p,
     init,
@@ -1855,8 +1855,11 @@ def correct_corners(
     if not np.isfinite(init).all():
         return _empty_result(p, init, groove, 6)
     t = _tables(groove)
-    pc = p if p.flags.c_contiguous else np.ascontiguousarray(p)
-    out = _run(pc, np.ascontiguousarray(init), t, params, groove)
+    # One compiled signature only: C-contiguous, writeable float64 (a read-only or strided input
+    # would otherwise trigger a fresh compilation of the kernel).
+    pc = p if (p.flags.c_contiguous and p.flags.writeable) else np.array(p, order="C")
+    init = np.array(init, dtype=np.float64, order="C")
+    out = _run(pc, init, t, params, groove)
     if out is None:
         return _empty_result(p, init, groove, 7)
     p2, p4 = t.seg_lo[t.bead], t.seg_hi[t.bead]

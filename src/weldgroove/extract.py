@@ -211,11 +211,13 @@ def prepare_profile(
     if arr.ndim != 2 or arr.shape[1] != 2:
         return None, n_rows, 0, f"profile must have shape (M, 2), got {arr.shape}"
     src = arr if arr.dtype == np.float64 else arr.astype(np.float64)
+    if not (src.flags.c_contiguous and src.flags.writeable):
+        src = np.array(src, order="C")  # one compiled signature for the kernel
     p, n_valid = _sanitise(src, float(max_abs_mm), bool(mirror))
     return p, n_rows, int(n_valid), ""
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _sanitise(src, max_abs, mirror):
     """Copy (M, 2) to float64 with invalid rows NaN (non-finite or beyond ±max_abs); mirrored."""
     m = src.shape[0]

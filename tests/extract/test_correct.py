@@ -213,3 +213,17 @@ def test_ghost_cluster_behind_the_bevel_is_not_fitted(make_tjoint):
     assert not res.rejected, res.reason
     assert res.noise_mask[ghost].mean() == 1.0
     np.testing.assert_allclose(res.points, g.truth, atol=0.1)
+
+
+def test_read_only_and_strided_inputs_give_the_same_result(make_tjoint):
+    g = make_tjoint()
+    ref = correct_corners(g.profile, g.truth + 0.5, "tjoint")
+    ro = g.profile.copy()
+    ro.flags.writeable = False
+    init = (g.truth + 0.5).copy()
+    init.flags.writeable = False
+    strided = np.asfortranarray(g.profile)
+    for prof, start in ((ro, init), (strided, g.truth + 0.5)):
+        res = correct_corners(prof, start, "tjoint")
+        np.testing.assert_array_equal(res.points, ref.points)
+        np.testing.assert_array_equal(res.noise_mask, ref.noise_mask)
