@@ -91,3 +91,48 @@ def test_evaluate_cli_writes_documented_metrics(simulated, tmp_path):
     assert sum(r["status_counts"].values()) == 12
     assert 0.0 <= r["wrong_ok_rate"] <= 1.0
     assert (out / "features_ransac.csv").exists()
+
+
+def test_h5_reader_and_extract_cli_end_to_end(simulated, tmp_path):
+    from weldgroove.io.profiles import feature_columns, read_profiles
+
+    path, ds = simulated
+    ps = read_profiles(path)
+    assert ps.fmt == "h5" and ps.groove_type == "tjoint" and ps.profiles.shape == (60, 640, 2)
+    np.testing.assert_allclose(ps.features, ds.features, atol=1e-6)
+    # The same profiles as a long CSV in metres with the SDK's zeros and ROS's +Inf for invalid.
+    csv_path = tmp_path / "scan.csv"
+    with csv_path.open("w") as fh:
+        fh.write("profile,x,z\n")
+        for i, p in enumerate(ps.profiles[:6]):
+            for j, (x, z) in enumerate(p):
+                if not np.isfinite(x):
+                    fh.write(f"p{i},0,0\n" if j % 2 else f"p{i},inf,inf\n")
+                else:
+                    fh.write(f"p{i},{x / 1000:.7f},{z / 1000:.7f}\n")
+    back = read_profiles(csv_path, zero_invalid=True)
+    assert back.units == "m" and back.names == tuple(f"p{i}" for i in range(6))
+    np.testing.assert_allclose(back.profiles, ps.profiles[:6], atol=1e-4, equal_nan=True)
+    out = tmp_path / "features.csv"
+    res = CliRunner().invoke(
+        app,
+        [
+            "extract",
+            str(csv_path),
+            "--out",
+            str(out),
+            "--method",
+            "ransac",
+            "--zero-invalid",
+            "--no-progress",
+            "--plot",
+            str(tmp_path / "plots"),
+            "--plot-limit",
+            "2",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    lines = out.read_text().splitlines()
+    assert lines[0].split(",") == feature_columns(5) and len(lines) == 7
+    assert "median time per profile" in res.output
+    assert len(list((tmp_path / "plots").glob("*.png"))) == 2
