@@ -528,11 +528,12 @@ def _figure(res: dict, path: Path) -> None:
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("z (mm)")
     axes[0][0].legend(fontsize=7, loc="lower left")
-    names = list(rows)
+    # the bars: the Blender routes and the fast-backend variants, not the re-extractions
+    names = [n for n in rows if not n.endswith("_all") and n != "blender_ideal"]
     x = np.arange(len(names))
     ax = axes[1][0]
     ax.bar(x - 0.2, [100 * rows[n]["invalid_fraction"] for n in names], 0.4, label="invalid %")
-    ax.bar(x + 0.2, [100 * rows[n]["ghost_fraction"] for n in names], 0.4, label="ghost points %")
+    ax.bar(x + 0.2, [100 * rows[n]["ghost_fraction"] for n in names], 0.4, label="off > 0.5 mm %")
     ax.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax.legend(fontsize=8)
     ax.set_title(f"{res['n_frames']} poses, same scenes", fontsize=9)
@@ -542,9 +543,21 @@ def _figure(res: dict, path: Path) -> None:
     for i, n in enumerate(names):
         ax.bar(np.arange(len(surf)) + i * w, rows[n]["median_abs_err"], w, label=n)
     ax.set_xticks(np.arange(len(surf)) + 0.4 - w / 2, surf, fontsize=8)
-    ax.set_ylabel("median |error| of non-ghost points (mm)")
+    ax.set_ylabel("median |error| of the other points (mm)")
     ax.legend(fontsize=7)
-    for ax in axes[1][2:]:
+    if len(axes[1]) > 2:
+        ax = axes[1][2]
+        for i, n in enumerate(names):
+            ax.bar(
+                np.arange(len(surf)) + i * w,
+                [100 * v for v in rows[n]["off_by_surface"]],
+                w,
+                label=n,
+            )
+        ax.set_xticks(np.arange(len(surf)) + 0.4 - w / 2, surf, fontsize=8)
+        ax.set_ylabel("points off > 0.5 mm (%)")
+        ax.legend(fontsize=7)
+    for ax in axes[1][3:]:
         ax.axis("off")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
