@@ -778,14 +778,17 @@ def _seg_point_dist(px, pz, ax, az, bx, bz):
 @njit(cache=True)
 def _join_distance(x, z, n, start, step, cx, cz, model, thr, g_max):
     """Walking from index ``start`` by ``step``, the distance from the corner (cx, cz) of the
-    first of three consecutive points within ``thr`` of ``model``; ``g_max`` if none."""
+    first of three consecutive points within ``thr`` of ``model``; ``g_max`` if none; −1 (no
+    measurement) if fewer than three points lie within ``g_max`` of the corner at all."""
     i = start
     run = 0
     first = -1
+    visited = 0
     while 0 <= i < n:
         d = _hyp(x[i] - cx, z[i] - cz)
         if d > g_max:
             break
+        visited += 1
         if _model_dist(model, x[i], z[i]) <= thr:
             if run == 0:
                 first = i
@@ -795,6 +798,9 @@ def _join_distance(x, z, n, start, step, cx, cz, model, thr, g_max):
         else:
             run = 0
         i += step
+    if visited < 3:
+        # No points near the corner on this side (a dropout, removed ghosts): no measurement.
+        return -1.0
     return g_max
 
 
@@ -834,6 +840,8 @@ def _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh
         if ok_b:
             thr = max(g_k * rms[b], g_floor)
             db = _join_distance(x, z, n, idx[k] + 1, 1, cur[k, 0], cur[k, 1], models[b], thr, g_max)
+        ok_a = ok_a and da >= 0.0
+        ok_b = ok_b and db >= 0.0
         if ok_a and ok_b:
             if a == bead:
                 g = db
@@ -846,7 +854,7 @@ def _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh
         elif ok_b:
             g = db
         else:
-            continue
+            continue  # no measurement on either side: keep the guard
         g = min(max(1.15 * g, g_min), g_max)
         gsh[a] = g
         gsl[b] = g
