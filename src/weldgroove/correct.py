@@ -169,7 +169,7 @@ class CorrectionParams:
     apex_mm: float = 1.5
     open_root_mm: float = 3.5
     outer_max_points: int = 80
-    behind_mm: float = 1.5
+    behind_mm: float = 1.0
 
     def __post_init__(self) -> None:
         if self.max_iter < 1:
