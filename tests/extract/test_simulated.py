@@ -136,3 +136,28 @@ def test_h5_reader_and_extract_cli_end_to_end(simulated, tmp_path):
     assert lines[0].split(",") == feature_columns(5) and len(lines) == 7
     assert "median time per profile" in res.output
     assert len(list((tmp_path / "plots").glob("*.png"))) == 2
+
+
+def test_pretrained_tjoint_v1_end_to_end(simulated):
+    from weldgroove.model.runtime import shipped_models
+
+    if "tjoint-v1" not in shipped_models():
+        pytest.skip("the shipped model tjoint-v1 is not in this installation")
+    _, ds = simulated
+    profiles = np.asarray(ds.profiles, float)
+    truth = np.asarray(ds.features, float)
+    fx = FeatureExtractor.pretrained("tjoint-v1")
+    res = fx.batch(profiles)
+    assert len(res) == len(profiles)
+    single = fx(profiles[0])
+    np.testing.assert_allclose(single.points, res[0].points, atol=1e-6)
+    m = method_metrics(
+        np.stack([r.points for r in res]), truth, [r.status for r in res], ds.attrs["point_names"]
+    )
+    only = FeatureExtractor.pretrained("tjoint-v1", method="cnn-only").batch(profiles)
+    m_only = method_metrics(
+        np.stack([r.points for r in only]), truth, [r.status for r in only], ds.attrs["point_names"]
+    )
+    # Correction must improve on the network alone, and ok must be trustworthy.
+    assert m["all"]["mean_mm"] < m_only["all"]["mean_mm"]
+    assert m["wrong_ok_rate"] <= 0.02
