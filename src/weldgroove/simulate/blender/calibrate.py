@@ -396,14 +396,15 @@ def compare(out: Path, configs: dict[str, dict] | None = None, seed: int = 0) ->
     }
 
 
-def export(out: Path, seed: int = 0) -> list[Path]:
+def export(out: Path, seed: int = 0, fast_variants: dict[str, dict] | None = None) -> list[Path]:
     """Write the calibration frames as dataset files (schema v1) for ``weldgroove evaluate``.
 
     ``DIR/blender_exr.h5`` (the paper's route), ``DIR/blender_tri.h5`` (triangulated) and
     ``DIR/fast.h5`` (the fast backend's default model on the same poses and scenes). All three hold
     the same poses, ground truth and meta; ``ideal`` is the Blender ideal-image profile for the
     Blender files and the ray-cast ideal for the fast one; ``features_derivative`` are the
-    second-derivative labels of each file's ``ideal``.
+    second-derivative labels of each file's ``ideal``. ``fast_variants`` (name → ReflectionConfig
+    overrides) add ``DIR/fast_<name>.h5`` files.
     """
     from ... import __version__
     from ...grooves import get_groove
@@ -415,8 +416,9 @@ def export(out: Path, seed: int = 0) -> list[Path]:
     spec = ScannerSpec()
     plans, frames = load_frames(out)
     rng = np.random.default_rng(seed)
+    variants = {"fast": {}, **{f"fast_{k}": v for k, v in (fast_variants or {}).items()}}
     cols: dict[str, list] = {
-        k: [] for k in ("exr", "tri", "bl_ideal", "fast", "fast_ideal", "gt", "pose")
+        k: [] for k in ("exr", "tri", "bl_ideal", "fast_ideal", "gt", "pose", *variants)
     }
     meta: dict[str, list] = {}
     for plan in plans:
@@ -424,14 +426,19 @@ def export(out: Path, seed: int = 0) -> list[Path]:
         if not idx:
             continue
         scene = _scene_of(out, plan)
-        sim = render_profiles(SceneCaster(scene), spec, plan.poses[idx], ReflectionConfig(), rng)
+        caster = SceneCaster(scene)
+        sims = {
+            name: render_profiles(caster, spec, plan.poses[idx], ReflectionConfig(**over), rng)
+            for name, over in variants.items()
+        }
         for a, j in enumerate(idx):
             fr = frames[(plan.index, j)]
             cols["exr"].append(fr["profile"])
             cols["tri"].append(fr["profile_tri"])
             cols["bl_ideal"].append(fr["ideal"])
-            cols["fast"].append(sim.raw[a])
-            cols["fast_ideal"].append(sim.ideal[a])
+            for name, sim in sims.items():
+                cols[name].append(sim.raw[a])
+            cols["fast_ideal"].append(sims["fast"].ideal[a])
             cols["gt"].append(fr["ground_truth"])
             cols["pose"].append(plan.poses[j])
             for k, v in plan.meta.items():
@@ -441,11 +448,12 @@ def export(out: Path, seed: int = 0) -> list[Path]:
     groove = get_groove("tjoint")
     settings = json.loads((out / "settings.json").read_text())
     written = []
-    for name, raw_key, ideal_key, backend in (
+    routes = [
         ("blender_exr", "exr", "bl_ideal", "blender"),
         ("blender_tri", "tri", "bl_ideal", "blender"),
-        ("fast", "fast", "fast_ideal", "raycast"),
-    ):
+    ]
+    routes += [(name, name, "fast_ideal", "raycast") for name in variants]
+    for name, raw_key, ideal_key, backend in routes:
         ideal = np.stack(cols[ideal_key])
         m = {k: np.asarray(v) for k, v in meta.items()}
         m["backend"] = np.array([backend] * len(ideal))
@@ -657,12 +665,17 @@ def main(argv: list[str] | None = None) -> int:
     e = sub.add_parser("export", help="write the frames as dataset files for weldgroove evaluate")
     e.add_argument("out", type=Path)
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--variant", action="append", default=[], help="NAME=JSON: also fast_NAME.h5")
     a = ap.parse_args(argv)
     if a.cmd == "reextract":
         print(f"{reextract(a.out, a.mode)} frames re-extracted with mode={a.mode}")
         return 0
     if a.cmd == "export":
-        for p in export(a.out, a.seed):
+        variants = {}
+        for v in a.variant:
+            name, _, js = v.partition("=")
+            variants[name] = json.loads(js)
+        for p in export(a.out, a.seed, variants):
             print(p)
         return 0
     if a.cmd == "render":
