@@ -114,6 +114,11 @@ class ExtractorParams:
         ``correction.guard_max_mm`` of P2 / P4.
     min_corner_sin : float
         |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
+    min_heel_sin : float
+        T-joint: |sin| of the angle between brace wall and bevel at P1 must exceed this (37°) for
+        ``ok``. Smaller angles are the heel zone, where the root is built up like a fillet and
+        the bead blends into a long steep bevel: on the simulated test set every ``ok`` more than
+        2 mm off was there (P2 off by 1.2–2.4 mm).
     max_noise_share : float
         At most this share of the valid points may be flagged as noise for ``ok``.
     max_ok_shift_mm : float
@@ -143,6 +148,7 @@ class ExtractorParams:
     max_bead_rms_mm: float = 0.05
     max_corner_gap_mm: float = 1.2
     min_corner_sin: float = 0.17
+    min_heel_sin: float = 0.6
     max_noise_share: float = 0.3
     max_ok_shift_mm: float = 2.0
     agree_mm: float = 0.75
@@ -326,6 +332,14 @@ def decide_status(
                     f"{names[k]} lies {gap:.2f} mm from the nearest point (> "
                     f"{params.max_corner_gap_mm} mm): extrapolated under a fillet or a gap"
                 )
+    if groove.name == "tjoint":
+        s1 = float(corr.corner_sin[0])
+        if np.isfinite(s1) and s1 < params.min_heel_sin:
+            return Status.LOW_CONFIDENCE, (
+                f"brace wall and bevel meet at {math.degrees(math.asin(s1)):.0f}° at P1 (heel "
+                f"zone, below {math.degrees(math.asin(params.min_heel_sin)):.0f}°): the root toe "
+                "P2 is poorly determined there"
+            )
     for k, s in enumerate(corr.corner_sin):
         if np.isfinite(s) and s < params.min_corner_sin:
             return Status.LOW_CONFIDENCE, (
