@@ -91,3 +91,15 @@ def test_bad_arguments_are_refused(tmp_path):
         _args(tmp_path, "x", 1, labels="corners")
     with pytest.raises(ValueError, match="epochs"):
         _args(tmp_path, "x", 0)
+
+
+def test_init_from_starts_at_the_parents_weights(tmp_path, data):
+    parent = train(_args(tmp_path, "parent", 2), data=data, progress=False)
+    child = train(
+        _args(tmp_path, "child", 1, init_from=str(tmp_path / "parent")), data=data, progress=False
+    )
+    # Same seed, same split, the parent's best weights: the same validation error before training.
+    assert child["initial_val_mm"] == pytest.approx(parent["best_val_mm"], rel=1e-6)
+    ckpt = load_checkpoint(tmp_path / "child" / "checkpoint.pt")
+    assert ckpt["parent"]["checkpoint"] == str(tmp_path / "parent")
+    assert ckpt["parent"]["best_val_mm"] == pytest.approx(parent["best_val_mm"])

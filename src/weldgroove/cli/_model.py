@@ -68,6 +68,9 @@ def train(
     max_profiles: int | None = typer.Option(None, "--max-profiles", min=2),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="On-the-fly augmentation."),
     resume: bool = typer.Option(False, "--resume", help="Continue RUN_DIR/checkpoint.pt."),
+    init_from: Path | None = typer.Option(
+        None, "--init-from", help="Start from another run's best.pt (fresh optimizer and LR)."
+    ),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
     """Train the Table I network on a dataset file.
@@ -96,6 +99,7 @@ def train(
                 max_profiles=max_profiles,
                 augment=augment,
                 resume=resume,
+                init_from=str(init_from) if init_from else None,
                 command=_command_line(ctx),
             )
             result = run_training(args, progress=progress)

@@ -138,7 +138,8 @@ def export_run(
             "data": ckpt["data"],
             "augmentation": ckpt.get("augmentation"),
             "checkpoint": which,
-            "epochs_run": int(ckpt["epoch"]) + 1,
+            "epochs_run": _epochs_run(run, ckpt),
+            "parent": ckpt.get("parent"),
             "best_epoch": int(ckpt["best_epoch"]),
             "best_val_mean_mm": float(ckpt["best_val_mm"]),
             "val_at_checkpoint": ckpt.get("val"),
@@ -193,6 +194,14 @@ def export_run(
         )
         write_card(card, card_path)
     return card
+
+
+def _epochs_run(run: str | Path, ckpt: dict[str, Any]) -> int:
+    """Epochs the whole run made (its last checkpoint's), not only up to the exported one."""
+    last = Path(run) / CHECKPOINT
+    if Path(run).is_dir() and last.exists():
+        return int(load_checkpoint(last)["epoch"]) + 1
+    return int(ckpt["epoch"]) + 1
 
 
 def label_subsets(groove_type: str, labels: np.ndarray) -> dict[str, np.ndarray]:

@@ -81,6 +81,9 @@ class TrainArgs:
         Augment training batches on the fly.
     resume : bool
         Continue from ``out/checkpoint.pt``.
+    init_from : str or None
+        Start from the weights of another run (its ``best.pt``) or checkpoint file, with a fresh
+        optimizer and learning-rate schedule (a warm restart); the parent's encoding is kept.
     command : str
         The command line that started the run (for the model card).
     encoding, augmentation : dict
@@ -101,6 +104,7 @@ class TrainArgs:
     max_profiles: int | None = None
     augment: bool = True
     resume: bool = False
+    init_from: str | None = None
     command: str = ""
     encoding: dict[str, Any] = field(default_factory=dict)
     augmentation: dict[str, Any] = field(default_factory=dict)
@@ -332,6 +336,16 @@ def train(
             "or choose another --out"
         )
 
+    parent = None
+    if args.init_from and resume_ckpt is None:
+        parent_path = Path(args.init_from)
+        if parent_path.is_dir():
+            parent_path = parent_path / BEST
+        if not parent_path.exists():
+            raise FileNotFoundError(f"--init-from: no checkpoint {parent_path}")
+        parent = load_checkpoint(parent_path)
+        if not args.encoding:
+            args.encoding = dict(parent["encoding"])
     enc = args.encoding_config()
     aug = args.augment_config() if args.augment else None
     args.encoding, args.augmentation = enc.to_dict(), (aug or AugmentConfig()).to_dict()
@@ -355,6 +369,22 @@ def train(
     scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=args.step_size, gamma=0.5)
     start_epoch, best_val, best_epoch, elapsed, initial_val = 0, math.inf, -1, 0.0, math.nan
     history: list[dict[str, Any]] = []
+    lineage = None
+    if parent is not None:
+        if int(parent["num_points"]) != num_points or parent["encoding"] != enc.to_dict():
+            raise ValueError(
+                f"--init-from {args.init_from}: its points / encoding differ from this run's"
+            )
+        model.load_state_dict(parent["model"])
+        lineage = {
+            "checkpoint": str(args.init_from),
+            "command": parent["args"].get("command", ""),
+            "epoch": int(parent["epoch"]),
+            "best_val_mm": float(parent["best_val_mm"]),
+            "train_seconds": float(parent.get("train_seconds", 0.0)),
+            "data": parent["data"].get("path"),
+            "parent": parent.get("parent"),
+        }
     if resume_ckpt is not None:
         model.load_state_dict(resume_ckpt["model"])
         optimizer.load_state_dict(resume_ckpt["optimizer"])
@@ -389,6 +419,7 @@ def train(
         "data": {**data.source, "n_train": len(train_idx), "n_val": len(val_idx)},
         "package_version": __version__,
         "torch_version": str(torch.__version__),
+        "parent": lineage if resume_ckpt is None else resume_ckpt.get("parent"),
     }
     columns = (
         TextColumn("[bold]{task.description}"),
