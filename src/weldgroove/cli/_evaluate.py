@@ -152,7 +152,7 @@ def demo(
             out / "joint_scan.h5", n, seed, workers, "full", "simulate joint scan (360°)"
         )
         ds = load_dataset(path)
-        methods = ["cnn"] + ([] if no_ransac else ["ransac"])
+        methods = ["cnn", "cnn-only"] + ([] if no_ransac else ["ransac"])
         results = _run_methods(ds.profiles, methods, net, "tjoint", seed)
         console.print("timing the stages on 300 profiles …")
         b = run_bench(
