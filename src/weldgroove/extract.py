@@ -112,6 +112,10 @@ class ExtractorParams:
         extrapolated farther under a toe fillet or across a dropout is poorly determined. Nor is a
         result whose bevel (V-groove: either bevel) does not join its fit within
         ``correction.guard_max_mm`` of P2 / P4.
+    max_bead_sagitta_mm, max_bead_concavity_mm : float
+        A bead arc bulging more than this (convex) or sagging more than this (concave) over the
+        chord P2–P4 is not ``ok``: root beads are convex by 0.3–2 mm or ground to concave by at most
+        0.5 mm (``reference/tjoint_geometry.md`` §7); a tighter arc is a toe fillet or reflections.
     min_corner_sin : float
         |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
     min_heel_sin : float
@@ -147,6 +151,8 @@ class ExtractorParams:
     max_segment_rms_mm: float = 0.25
     max_bead_rms_mm: float = 0.05
     max_corner_gap_mm: float = 1.2
+    max_bead_sagitta_mm: float = 2.5
+    max_bead_concavity_mm: float = 0.8
     min_corner_sin: float = 0.17
     min_heel_sin: float = 0.6
     max_noise_share: float = 0.3
@@ -250,6 +256,29 @@ def _inner_segments(groove: GrooveType) -> tuple[str, ...]:
     return ("left_bevel", "bead", "right_bevel")
 
 
+def _bead_sagitta(corr: CorrectionResult, groove: GrooveType) -> float | None:
+    """Signed sagitta (mm) of the bead fit over the chord P2–P4: positive convex (bulging towards
+    the sensor), negative concave; None for a straight or absent bead."""
+    if corr.models is None or corr.apex:
+        return None
+    b = groove.segment_names.index("bead")
+    mod = corr.models[b]
+    if mod[0] != 1.0:
+        return None
+    p2, p3, p4 = corr.points[groove.inner[0]], corr.points[2], corr.points[groove.inner[1]]
+    chord = p4 - p2
+    w = float(np.hypot(*chord))
+    r = float(mod[3])
+    if w == 0.0:
+        return None
+    e = r if r <= w / 2 else r - math.sqrt(r * r - w * w / 4)
+    normal = np.array([-chord[1], chord[0]]) / w
+    if normal[1] < 0:
+        normal = -normal  # pointing away from the sensor (+z)
+    deeper = float((p3 - 0.5 * (p2 + p4)) @ normal) > 0
+    return -e if deeper else e
+
+
 def decide_status(
     corr: CorrectionResult,
     groove: GrooveType,
@@ -332,6 +361,15 @@ def decide_status(
                     f"{names[k]} lies {gap:.2f} mm from the nearest point (> "
                     f"{params.max_corner_gap_mm} mm): extrapolated under a fillet or a gap"
                 )
+    sag = _bead_sagitta(corr, groove)
+    if sag is not None:
+        lim = params.max_bead_sagitta_mm if sag >= 0 else params.max_bead_concavity_mm
+        if abs(sag) > lim:
+            kind = "convex" if sag >= 0 else "concave"
+            return Status.LOW_CONFIDENCE, (
+                f"bead fit is {kind} by {abs(sag):.2f} mm over P2–P4 (> {lim} mm): not a root "
+                "bead (a toe fillet or reflections fitted)"
+            )
     if groove.name == "tjoint":
         s1 = float(corr.corner_sin[0])
         if np.isfinite(s1) and s1 < params.min_heel_sin:
