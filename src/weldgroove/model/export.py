@@ -140,6 +140,7 @@ def export_run(
             "checkpoint": which,
             "epochs_run": _epochs_run(run, ckpt),
             "parent": ckpt.get("parent"),
+            "data_command": simulate_command(ckpt["data"]),
             "best_epoch": int(ckpt["best_epoch"]),
             "best_val_mean_mm": float(ckpt["best_val_mm"]),
             "val_at_checkpoint": ckpt.get("val"),
@@ -185,6 +186,7 @@ def export_run(
                     "groove_type": data.groove_type,
                     "config": data.source.get("config"),
                     "dataset_version": data.source.get("dataset_version"),
+                    "command": simulate_command(data.source),
                 },
                 "method": "cnn-only (encoding + ONNX network + decoding, no corner correction)",
                 **summary,
@@ -194,6 +196,26 @@ def export_run(
         )
         write_card(card, card_path)
     return card
+
+
+def simulate_command(source: dict[str, Any]) -> str | None:
+    """The ``weldgroove simulate`` command that remakes a dataset, from the generator config the
+    file stores (worker count left out: it does not change the data). None if the config lacks
+    the keys (a dataset not made by the ray-cast simulator's CLI)."""
+    cfg = source.get("config") or {}
+    gen = cfg.get("generator") or {}
+    try:
+        words = [
+            "weldgroove simulate",
+            f"--groove {gen['groove']}",
+            f"--n {int(cfg['n'])}",
+            f"--distribution {gen['distribution']}",
+            f"--seed {int(cfg['seed'])}",
+            f"--out {source['path']}",
+        ]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return " ".join(words)
 
 
 def _epochs_run(run: str | Path, ckpt: dict[str, Any]) -> int:
