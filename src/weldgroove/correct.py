@@ -89,7 +89,8 @@ class CorrectionParams:
     open_root_mm : float
         V-groove: with the initial P2 and P4 between ``apex_mm`` and this apart, the correction
         runs twice — as given and as an open root (P2 = P3 = P4 at their mean) — and keeps the
-        better one (not rejected, then smaller residual).
+        open root only if the bead hypothesis failed or the open root's residual is below 70 %
+        of it.
     behind_mm : float
         Ghost test: a point between P1 and PK lying more than this behind the corner polyline
         (farther from the sensor, where the metal hides it) is not fitted and is flagged as noise.
@@ -1107,6 +1108,34 @@ def _bead_mid(model, p2x, p2z, p4x, p4z, cenx, cenz):
 
 
 @njit(cache=True)
+def _side_end(x, z, n, model, rms, ax, az, step):
+    """Lower end of a groove side at an open root: walking from the point nearest to the sides'
+    intersection (ax, az) in direction ``step``, the first of three consecutive points within
+    max(4·rms, 0.05 mm) of the side's line, projected onto it. (ok, x, z)."""
+    if model[0] != 0.0:
+        return False, 0.0, 0.0
+    j, _ = _nearest(x, z, n, ax, az)
+    thr = max(4.0 * rms, 0.05)
+    i = j
+    run = 0
+    first = -1
+    while 0 <= i < n:
+        if _model_dist(model, x[i], z[i]) <= thr:
+            if run == 0:
+                first = i
+            run += 1
+            if run == 3:
+                t = (x[first] - model[1]) * model[3] + (z[first] - model[2]) * model[4]
+                return True, model[1] + t * model[3], model[2] + t * model[4]
+        else:
+            run = 0
+        if _hyp(x[i] - ax, z[i] - az) > 15.0:
+            break
+        i += step
+    return False, 0.0, 0.0
+
+
+@njit(cache=True)
 def _corners(
     x,
     z,
@@ -1126,6 +1155,7 @@ def _corners(
     csin,
     allow_apex,
     tangent_at,
+    rms,
 ):
     """New corners from the fits; returns True when the bead collapsed (apex).
 
@@ -1181,6 +1211,19 @@ def _corners(
         new[k, 1] = pz
         corrected[k] = True
         csin[k] = s
+    if apex and corrected[p2] and corrected[p4]:
+        # Open root: the groove bottom is the midpoint of the sides' lower ends (the top corners
+        # of the root faces); without a gap those ends meet at the sides' intersection.
+        ax = new[p2, 0]
+        az = new[p2, 1]
+        _, gap = _nearest(x, z, n, ax, az)
+        if gap > prm[2]:
+            ok_l, lx, lz = _side_end(x, z, n, models[bead - 1], rms[bead - 1], ax, az, -1)
+            ok_r, rx, rz = _side_end(x, z, n, models[bead + 1], rms[bead + 1], ax, az, 1)
+            if ok_l and ok_r:
+                for k in (p2, p4):
+                    new[k, 0] = 0.5 * (lx + rx)
+                    new[k, 1] = 0.5 * (lz + rz)
     # P3 on the bead.
     for k in range(K):
         if corner_a[k] >= 0:
@@ -1386,6 +1429,7 @@ def _correct_kernel(
                     csin,
                     allow_apex,
                     tangent_at,
+                    rms,
                 )
                 for k in range(K):
                     if math.isfinite(new[k, 0]) and math.isfinite(new[k, 1]):
@@ -1419,6 +1463,7 @@ def _correct_kernel(
             csin,
             allow_apex,
             tangent_at,
+            rms,
         )
         delta = 0.0
         finite = True
@@ -1877,7 +1922,7 @@ def correct_corners(
         alt = init.copy()
         alt[[p2, 2, p4]] = init[[p2, 2, p4]].mean(axis=0)
         out2 = _run(pc, alt, t, params, groove)
-        if out2 is not None and _better(out2, out):
+        if out2 is not None and _open_root_wins(out2, out, t.bead):
             out = out2
     return _result(p, init, groove, t, out)
 
@@ -1900,12 +1945,18 @@ def _run(p, init, t, params, groove):
     return out if enough else None
 
 
-def _better(a, b) -> bool:
-    """Is kernel output ``a`` a better correction than ``b``? Not rejected first, then residual."""
-    rej_a, rej_b = a[14] != 0, b[14] != 0
+def _open_root_wins(apex, bead_out, bead: int) -> bool:
+    """Take the open-root hypothesis over the bead one only when the bead hypothesis failed (was
+    rejected, or found no bead to fit) or the open root explains the points clearly better (RMS
+    below 70 %): a narrow bead is not to be mistaken for an open V."""
+    rej_a, rej_b = apex[14] != 0, bead_out[14] != 0
     if rej_a != rej_b:
         return bool(rej_b)
-    return bool(a[11] < b[11])
+    if rej_a:
+        return False
+    if bead_out[4][bead, 0] < 0.0:
+        return True
+    return bool(apex[11] < 0.7 * bead_out[11])
 
 
 def _result(p, init, groove, t, out) -> CorrectionResult:
