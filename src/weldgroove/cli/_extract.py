@@ -219,14 +219,18 @@ def evaluate(
     model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or NAME.onnx path."),
     limit: int | None = typer.Option(None, "--limit", min=1, help="Evaluate the first N profiles."),
     wrong_mm: float = typer.Option(2.0, "--wrong-mm", help="Error of a wrong 'ok', mm."),
+    report: bool = typer.Option(
+        True, "--report/--no-report", help="Also write figures and report.md (the paper's Sec. IV)."
+    ),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
-    """Compare methods against a dataset's ground-truth feature points; write DIR/metrics.json.
+    """Compare methods against a dataset's ground-truth feature points; write DIR/metrics.json,
+    per-method feature CSVs and (by default) the report: accuracy per section of a joint scan,
+    error against noise level, the paper's Figs. 4–6 and report.md.
 
     Example: weldgroove evaluate data/tjoint-test.h5 --method all --out results/test
     """
     with user_errors():
-        import numpy as np
         from rich.console import Console
 
         from ..evaluate.metrics import method_metrics, results_arrays
@@ -258,6 +262,7 @@ def evaluate(
             "model": model,
             "methods": {},
         }
+        all_results = {}
         for name in methods:
             try:
                 fx = _build(name, model, groove.name, False)
@@ -278,6 +283,7 @@ def evaluate(
             m["median_ms"] = _median_ms(results)
             m["wall_s"] = round(wall, 3)
             report["methods"][name] = m  # type: ignore[index]
+            all_results[name] = results
             write_features(
                 out / f"features_{name}.csv", results, [str(i) for i in range(len(results))]
             )
@@ -287,20 +293,47 @@ def evaluate(
                 f"{m['wrong_ok_rate']:.2%}; ok {m['ok_rate']:.1%}"
             )
 
-        def _clean(o):
-            if isinstance(o, float) and not math.isfinite(o):
-                return None
-            if isinstance(o, dict):
-                return {k: _clean(v) for k, v in o.items()}
-            if isinstance(o, list):
-                return [_clean(v) for v in o]
-            if isinstance(o, np.generic):
-                return o.item()
-            return o
+        if report:
+            from ..evaluate.report import write_report
+            from ..io.dataset import DatasetError, load_dataset
+
+            try:
+                ds = load_dataset(data, None if limit is None else slice(0, limit))
+            except DatasetError as exc:
+                raise UserError(str(exc)) from None
+            extra = {"data": str(data), "model": model}
+            method_extra = {k: {"wall_s": v["wall_s"]} for k, v in report["methods"].items()}  # type: ignore[union-attr]
+            write_report(
+                out,
+                ds,
+                all_results,
+                source=str(data),
+                wrong_mm=wrong_mm,
+                extra=extra,
+                method_extra=method_extra,
+                title=f"weldgroove evaluate {data.name}",
+            )
+            Console(stderr=True).print(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")
+            return
 
         path = out / "metrics.json"
         path.write_text(json.dumps(_clean(report), indent=2) + "\n")
         Console(stderr=True).print(f"wrote {path}")
+
+
+def _clean(o):
+    """JSON-safe copy: non-finite floats become null, numpy scalars Python numbers."""
+    import numpy as np
+
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    if isinstance(o, dict):
+        return {k: _clean(v) for k, v in o.items()}
+    if isinstance(o, list):
+        return [_clean(v) for v in o]
+    if isinstance(o, np.generic):
+        return _clean(o.item())
+    return o
 
 
 def register(app: typer.Typer) -> None:

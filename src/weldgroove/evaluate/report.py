@@ -86,6 +86,7 @@ def compute_metrics(
     groove_type: str,
     sections: np.ndarray | None = None,
     level: np.ndarray | None = None,
+    wrong_mm: float = 2.0,
 ) -> dict[str, dict[str, Any]]:
     """Per method: :func:`method_metrics`, plus ``sections`` (per-section statistics, when the data
     carry sections), ``noise`` (inner error against the noise level) and ``median_ms``."""
@@ -93,7 +94,7 @@ def compute_metrics(
     out: dict[str, dict[str, Any]] = {}
     for m, res in results.items():
         pred, statuses = results_arrays(res)
-        met = method_metrics(pred, truth, statuses, groove.point_names, groove.inner)
+        met = method_metrics(pred, truth, statuses, groove.point_names, groove.inner, wrong_mm)
         err = point_errors(pred, truth)
         if sections is not None:
             names = SECTION_NAMES if groove_type == "tjoint" else None
@@ -140,6 +141,9 @@ def write_report(
     bench: Mapping[str, Any] | None = None,
     title: str = "weldgroove evaluation",
     source: str = "",
+    wrong_mm: float = 2.0,
+    extra: Mapping[str, Any] | None = None,
+    method_extra: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Write ``metrics.json``, the figures and ``report.md`` into ``out_dir``.
 
@@ -154,6 +158,10 @@ def write_report(
         :func:`weldgroove.evaluate.bench.run_bench` output, stored under ``bench``.
     title, source : str
         Report heading and the data's origin (a path or a command).
+    wrong_mm : float
+        Error (mm) beyond which an ``ok`` profile counts as a wrong ok.
+    extra, method_extra : mapping, optional
+        More top-level keys, and more keys per method (e.g. wall time), for ``metrics.json``.
 
     Returns
     -------
@@ -169,7 +177,9 @@ def write_report(
     truth = np.asarray(data.features, float)
     sections = data.meta.get("section") if groove_type == "tjoint" else None
     level = noise_level(data.profiles, data.ideal) if data.ideal is not None else None
-    per_method = compute_metrics(truth, results, groove_type, sections, level)
+    per_method = compute_metrics(truth, results, groove_type, sections, level, wrong_mm)
+    for m, more in (method_extra or {}).items():
+        per_method[m].update(more)
 
     figs: dict[str, str] = {}
     if level is not None:
@@ -212,6 +222,8 @@ def write_report(
         "source": source,
         "groove_type": groove_type,
         "n_profiles": len(truth),
+        "point_names": list(groove.point_names),
+        **dict(extra or {}),
         "methods": per_method,
     }
     if bench is not None:

@@ -1,0 +1,76 @@
+"""The Section IV commands on tiny data: evaluate's report, bench's keys, the demo's outputs."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from weldgroove.cli import app
+
+runner = CliRunner()
+
+BENCH_KEYS = {
+    "cnn_batch1_median_ms",
+    "correction_median_ms",
+    "extract_median_ms",
+    "extract_p99_ms",
+    "ransac_median_ms",
+    "speedup_vs_ransac",
+}
+
+
+@pytest.fixture(scope="module")
+def scan(tmp_path_factory):
+    from weldgroove.simulate.config import load_config
+    from weldgroove.simulate.generate import generate_dataset
+
+    path = tmp_path_factory.mktemp("scan") / "joint.h5"
+    generate_dataset(load_config("test"), path, 36, seed=11, scan="full")
+    return path
+
+
+def test_evaluate_writes_the_report(scan, tmp_path):
+    r = runner.invoke(
+        app, ["evaluate", str(scan), "--method", "cnn", "--out", str(tmp_path), "--no-progress"]
+    )
+    assert r.exit_code == 0, r.output
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    cnn = m["methods"]["cnn"]
+    assert {"inner", "all", "points", "status_counts", "wrong_ok_rate", "sections", "noise"} <= set(
+        cnn
+    )
+    assert [s["section"] for s in cnn["sections"]] == list(range(6))
+    assert cnn["wall_s"] > 0 and m["n_profiles"] == 36
+    # CNN + correction on a test-distribution joint: inner corners well under a millimetre
+    assert cnn["inner"]["mean_mm"] < 0.5
+    assert (tmp_path / "report.md").read_text().count("![") >= 4
+
+
+def test_bench_json_keys(scan, tmp_path):
+    out = tmp_path / "bench.json"
+    r = runner.invoke(app, ["bench", "--data", str(scan), "--n", "12", "--json", str(out)])
+    assert r.exit_code == 0, r.output
+    b = json.loads(out.read_text())
+    assert BENCH_KEYS <= set(b)
+    assert all(b[k] > 0 for k in BENCH_KEYS)
+    assert b["speedup_vs_ransac"] == pytest.approx(b["ransac_median_ms"] / b["extract_median_ms"])
+    assert "faster than RANSAC" in r.output
+
+
+def test_demo_outputs(tmp_path):
+    out = tmp_path / "demo"
+    r = runner.invoke(app, ["demo", "--out", str(out), "--n", "24", "--workers", "1"])
+    assert r.exit_code == 0, r.output
+    m = json.loads((out / "metrics.json").read_text())
+    assert set(m["methods"]) == {"cnn", "cnn-only", "ransac"}
+    assert BENCH_KEYS <= set(m["bench"])
+    for f in ("report.md", "fig4_noisy_profile.png", "fig6_sections.png", "joint_scan.h5"):
+        assert (out / f).exists(), f
+    assert "report:" in r.output and "faster than RANSAC" in r.output
+
+
+def test_bench_bad_data_is_one_line(tmp_path):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"not hdf5")
+    r = runner.invoke(app, ["bench", "--data", str(bad)])
+    assert r.exit_code == 2 and "bad.h5" in r.output and "Traceback" not in r.output
