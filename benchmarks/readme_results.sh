@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Reproduce every number in the README's results table (about 10 minutes on 2 cores).
+# Usage: bash benchmarks/readme_results.sh [OUT_DIR]   (default results/)
+set -euo pipefail
+out=${1:-results}
+mkdir -p "$out"
+# fresh evaluation sets, seeds never used for training or model selection
+weldgroove simulate --groove tjoint --n 1000 --distribution test --seed 4242 --workers 2 --out "$out/tjoint-test.h5" --overwrite
+weldgroove simulate --groove tjoint --n 300 --distribution test --seed 4343 --preset heavy-reflection --workers 2 --out "$out/tjoint-heavy.h5" --overwrite
+weldgroove simulate --groove vgroove --n 1000 --distribution test --seed 4444 --workers 2 --out "$out/vgroove-test.h5" --overwrite
+weldgroove evaluate "$out/tjoint-test.h5" --method all --out "$out/tjoint-test" --no-progress
+weldgroove evaluate "$out/tjoint-heavy.h5" --method all --out "$out/tjoint-heavy" --no-progress
+weldgroove evaluate "$out/vgroove-test.h5" --method all --model vgroove-v1 --out "$out/vgroove-test" --no-progress
+weldgroove bench --data "$out/tjoint-test.h5" --n 300 --json "$out/bench.json"
+weldgroove demo --out "$out/demo"
+python benchmarks/bench_simulate.py --n 10000 --workers 2 1 | tee "$out/bench_simulate.txt"
