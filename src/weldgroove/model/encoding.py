@@ -119,7 +119,9 @@ class Frames:
 
 
 def _as_batch(profiles: np.ndarray) -> np.ndarray:
-    p = np.asarray(profiles, dtype=np.float64)
+    p = np.asarray(profiles)
+    if p.dtype.kind != "f":
+        p = p.astype(np.float64)
     if p.ndim == 2:
         p = p[None]
     if p.ndim != 3 or p.shape[2] != 2:
@@ -162,8 +164,9 @@ def encode(
         raise ValueError(f"profiles need at least {length} points (columns), got {m}")
     # Work on coordinates as rows, (N, 2, M): sorting and bin sums then run along contiguous memory
     # and the result already has the network's channel layout.
-    pt = p.transpose(0, 2, 1)
-    valid = ~np.isnan(pt).any(axis=1)  # (N, M)
+    pt = np.empty((n, 2, m), dtype=np.float64)
+    pt[...] = p.transpose(0, 2, 1)  # one copy: float64 and contiguous rows
+    valid = ~(np.isnan(pt[:, 0]) | np.isnan(pt[:, 1]))  # (N, M)
     n_valid = valid.sum(axis=1)
 
     # Robust centre: the median of the valid x and of the valid z. Sorting with invalid points
