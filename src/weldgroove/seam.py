@@ -71,6 +71,9 @@ class SeamPath:
         Profiles that contributed to the fit.
     closed : bool
         Whether the path was fitted as a closed loop.
+    max_gap_mm : float
+        Longest stretch of the path (arc length, mm) between two consecutive contributing profiles:
+        there the path is bridged by the spline, not measured.
     """
 
     s: np.ndarray
@@ -81,6 +84,7 @@ class SeamPath:
     depth: np.ndarray
     used: np.ndarray
     closed: bool
+    max_gap_mm: float = 0.0
 
     @property
     def root(self) -> np.ndarray:
@@ -208,6 +212,11 @@ def fit_seam(
             t_out = np.append(t_out, t[-1])  # end on the last profile
     curves = curves_at(keep, t_out)
     idx = idx[keep]
+    tk = t[keep]
+    gaps = np.diff(tk)
+    if closed:
+        gaps = np.append(gaps, period - tk[-1] + tk[0])
+    max_gap = float(gaps.max()) if gaps.size else 0.0
     root = curves[:, root_index]
     tan = np.gradient(root, t_out, axis=0)
     tan /= np.linalg.norm(tan, axis=1, keepdims=True)
@@ -229,6 +238,7 @@ def fit_seam(
         depth=depth,
         used=used,
         closed=closed,
+        max_gap_mm=max_gap,
     )
 
 

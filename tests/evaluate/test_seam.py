@@ -50,6 +50,11 @@ def test_open_path_and_errors():
     truth = _circle(200)[:100]
     path = fit_seam(truth, closed=False, spacing_mm=2.0)
     assert not path.closed and path_deviation(path, truth[:, 2])["max_mm"] < 0.01
+    valid = np.ones(100, bool)
+    valid[40:60] = False  # 20 profiles 15.7 mm apart: a hole of 21 steps
+    holed = fit_seam(truth, valid=valid, closed=False)
+    step = np.linalg.norm(truth[1, 2] - truth[0, 2])
+    assert holed.max_gap_mm == pytest.approx(21 * step, rel=0.03)  # chords, not arcs
     with pytest.raises(ValueError, match="at least 8"):
         fit_seam(truth[:5])
     with pytest.raises(ValueError, match="spacing"):

@@ -258,6 +258,9 @@ def seam(
             f"wrote {len(path.s)} stations over {path.s[-1]:.0f} mm ({kind}) "
             f"from {path.used.sum()} of {len(ds)} profiles to {out}"
         )
+        typer.echo(
+            f"longest stretch without a usable profile: {path.max_gap_mm:.0f} mm (bridged by the spline)"
+        )
         truth = to_world(ds.features, ds.pose)
         if np.isfinite(truth).all():
             dev = path_deviation(path, truth[:, 2])
