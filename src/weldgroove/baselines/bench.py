@@ -12,30 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from ..evaluate.metrics import point_errors
 from ..features import GrooveFeatures, Status
 from .synthetic import corrupt, random_groove
-
-
-def point_errors(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """Euclidean error of each feature point, mm.
-
-    Parameters
-    ----------
-    pred, truth : ndarray, shape (N, K, 2) or (K, 2)
-        Estimated and true points, mm; NaN rows in ``pred`` (a point not placed) give NaN.
-
-    Returns
-    -------
-    ndarray, shape (N, K) or (K,)
-
-    >>> point_errors(np.array([[0.0, 0.0], [np.nan, np.nan]]), np.array([[3.0, 4.0], [0.0, 0.0]]))
-    array([ 5., nan])
-    """
-    pred = np.asarray(pred, float)
-    truth = np.asarray(truth, float)
-    if pred.shape != truth.shape or pred.shape[-1] != 2:
-        raise ValueError(f"pred {pred.shape} and truth {truth.shape} must both be (..., K, 2)")
-    return np.linalg.norm(pred - truth, axis=-1)
 
 
 def accuracy(

@@ -33,12 +33,12 @@ def point_errors(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    pred, truth : ndarray, shape (N, K, 2)
-        Predicted and true points, mm; NaN where a method gave no point.
+    pred, truth : ndarray, shape (..., K, 2)
+        Predicted and true points, mm, e.g. (N, K, 2) or (K, 2); NaN where a method gave no point.
 
     Returns
     -------
-    ndarray, shape (N, K)
+    ndarray, shape (..., K)
         Distances, NaN where either side is NaN.
 
     >>> point_errors(np.zeros((1, 2, 2)), np.array([[[3.0, 4.0], [0.0, 1.0]]])).tolist()
@@ -46,9 +46,9 @@ def point_errors(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """
     pred = np.asarray(pred, dtype=np.float64)
     truth = np.asarray(truth, dtype=np.float64)
-    if pred.shape != truth.shape or pred.ndim != 3 or pred.shape[-1] != 2:
-        raise ValueError(f"pred {pred.shape} and truth {truth.shape} must both be (N, K, 2)")
-    return np.hypot(*(pred - truth).transpose(2, 0, 1))
+    if pred.shape != truth.shape or pred.ndim < 2 or pred.shape[-1] != 2:
+        raise ValueError(f"pred {pred.shape} and truth {truth.shape} must both be (..., K, 2)")
+    return np.hypot(pred[..., 0] - truth[..., 0], pred[..., 1] - truth[..., 1])
 
 
 def error_stats(errors: np.ndarray) -> dict[str, float | int]:

@@ -11,25 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from ..evaluate.metrics import point_errors
 
-def point_errors(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """Euclidean distance of each predicted point to its label.
-
-    Parameters
-    ----------
-    pred, truth : ndarray, shape (N, K, 2)
-        Points in mm.
-
-    Returns
-    -------
-    ndarray, shape (N, K)
-        Distances in mm; NaN where a prediction is NaN.
-    """
-    pred = np.asarray(pred, dtype=np.float64)
-    truth = np.asarray(truth, dtype=np.float64)
-    if pred.shape != truth.shape or pred.ndim != 3 or pred.shape[2] != 2:
-        raise ValueError(f"pred and truth must both be (N, K, 2), got {pred.shape}, {truth.shape}")
-    return np.linalg.norm(pred - truth, axis=2)
+__all__ = ["format_table", "point_errors", "summarize"]
 
 
 def summarize(
