@@ -52,8 +52,8 @@ def point_errors(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 def error_stats(errors: np.ndarray) -> dict[str, float | int]:
-    """``mean_mm``, ``p50_mm``, ``p95_mm``, ``max_mm`` of the finite errors, with ``n`` and
-    ``n_missing``; the statistics are NaN when no error is finite.
+    """``mean_mm``, ``std_mm``, ``p50_mm``, ``p95_mm``, ``max_mm`` of the finite errors, with ``n``
+    and ``n_missing``; the statistics are NaN when no error is finite.
 
     >>> error_stats(np.array([0.1, 0.3, np.nan]))["mean_mm"]
     0.2
@@ -64,6 +64,7 @@ def error_stats(errors: np.ndarray) -> dict[str, float | int]:
         nan = float("nan")
         return {
             "mean_mm": nan,
+            "std_mm": nan,
             "p50_mm": nan,
             "p95_mm": nan,
             "max_mm": nan,
@@ -72,6 +73,7 @@ def error_stats(errors: np.ndarray) -> dict[str, float | int]:
         }
     return {
         "mean_mm": round(float(fin.mean()), 6),
+        "std_mm": round(float(fin.std()), 6),
         "p50_mm": round(float(np.percentile(fin, 50)), 6),
         "p95_mm": round(float(np.percentile(fin, 95)), 6),
         "max_mm": round(float(fin.max()), 6),

@@ -259,14 +259,15 @@ def _markdown(
         )
     lines += [
         "",
-        "## Per point (mean / p95 / max, mm)",
+        "## Per point (mean ± std / p50 / p95 / max, mm)",
         "",
         "| method | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
     ]
     for k, v in m.items():
         cells = [
-            f"{_fmt(v['points'][p]['mean_mm'])} / {_fmt(v['points'][p]['p95_mm'])} / "
+            f"{_fmt(v['points'][p]['mean_mm'])} ± {_fmt(v['points'][p].get('std_mm'))} / "
+            f"{_fmt(v['points'][p]['p50_mm'])} / {_fmt(v['points'][p]['p95_mm'])} / "
             f"{_fmt(v['points'][p]['max_mm'])}"
             for p in names
         ]

@@ -13,13 +13,6 @@ import numpy as np
 from .metrics import error_stats
 
 
-def _stats(values: np.ndarray) -> dict[str, float | int]:
-    """:func:`~weldgroove.evaluate.metrics.error_stats` plus the standard deviation (Fig. 6 bars)."""
-    v = np.asarray(values, float).ravel()
-    fin = v[np.isfinite(v)]
-    return {**error_stats(v), "std_mm": float(fin.std()) if fin.size else float("nan")}
-
-
 def section_table(
     errors: np.ndarray,
     sections: np.ndarray,
@@ -43,7 +36,7 @@ def section_table(
     -------
     list of dict
         One entry per section present, ordered by index: ``section``, ``name``, ``n_profiles``,
-        ``inner`` and ``all`` (each the statistics of :func:`_stats`), ``missing`` (share of inner
+        ``inner`` and ``all`` (each the statistics of :func:`~weldgroove.evaluate.metrics.error_stats`), ``missing`` (share of inner
         points not placed).
     """
     errors = np.asarray(errors, float)
@@ -59,8 +52,8 @@ def section_table(
                 "section": int(s),
                 "name": names[s] if names is not None and 0 <= s < len(names) else f"S{s + 1}",
                 "n_profiles": len(e),
-                "inner": _stats(ein),
-                "all": _stats(e),
+                "inner": error_stats(ein),
+                "all": error_stats(e),
                 "missing": float(np.mean(~np.isfinite(ein))) if ein.size else float("nan"),
             }
         )
@@ -109,7 +102,7 @@ def error_by_level(
                 "lo": float(lo),
                 "hi": float(hi),
                 "n_profiles": int(sel.sum()),
-                "inner": _stats(errors[sel][:, list(inner)]),
+                "inner": error_stats(errors[sel][:, list(inner)]),
             }
         )
     return out
