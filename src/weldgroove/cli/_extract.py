@@ -317,23 +317,10 @@ def evaluate(
             return
 
         path = out / "metrics.json"
-        path.write_text(json.dumps(_clean(report), indent=2) + "\n")
+        from ..evaluate.metrics import json_safe
+
+        path.write_text(json.dumps(json_safe(report), indent=2) + "\n")
         Console(stderr=True).print(f"wrote {path}")
-
-
-def _clean(o):
-    """JSON-safe copy: non-finite floats become null, numpy scalars Python numbers."""
-    import numpy as np
-
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, list):
-        return [_clean(v) for v in o]
-    if isinstance(o, np.generic):
-        return _clean(o.item())
-    return o
 
 
 def register(app: typer.Typer) -> None:

@@ -17,6 +17,7 @@ from ..features import GrooveFeatures, Status
 __all__ = [
     "WRONG_MM",
     "error_stats",
+    "json_safe",
     "method_metrics",
     "point_errors",
     "results_arrays",
@@ -162,3 +163,17 @@ def results_arrays(results: Sequence[GrooveFeatures]) -> tuple[np.ndarray, list[
     return np.stack([np.asarray(r.points, dtype=np.float64) for r in results]), [
         r.status for r in results
     ]
+
+
+def json_safe(obj: object) -> object:
+    """A copy of nested dicts/lists fit for strict JSON: NaN and ±inf become None, numpy scalars
+    Python numbers, keys strings (``metrics.json`` is read by tools that reject NaN)."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj

@@ -20,7 +20,7 @@ import numpy as np
 from .. import __version__
 from ..features import GrooveFeatures, Status
 from ..grooves import get_groove
-from .metrics import method_metrics, point_errors, results_arrays
+from .metrics import json_safe, method_metrics, point_errors, results_arrays
 from .sections import error_by_level, noise_level, section_table
 
 SECTION_NAMES = ("heel 0–30°", "30–60°", "60–90°", "90–120°", "120–150°", "toe 150–180°")
@@ -115,19 +115,6 @@ def _pick_noisy(level: np.ndarray, results: Mapping[str, Sequence[GrooveFeatures
         if ok[i]:
             return int(i)
     return int(order[0])
-
-
-def _clean(obj: Any) -> Any:
-    """JSON-safe: NaN/inf → None, numpy scalars → Python."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return None if not math.isfinite(float(obj)) else float(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 def _fmt(v: Any) -> str:
@@ -228,7 +215,7 @@ def write_report(
     }
     if bench is not None:
         metrics["bench"] = dict(bench)
-    metrics = _clean(metrics)
+    metrics = json_safe(metrics)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     (out / "report.md").write_text(_markdown(metrics, figs, title, groove.point_names))
     return metrics
