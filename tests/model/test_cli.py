@@ -132,3 +132,19 @@ def test_user_errors_are_one_line(files):
         app, ["train", "--data", str(files / "none.h5"), "--out", str(files / "x"), "--epochs", "1"]
     )
     assert res.exit_code == 2 and "no dataset file" in res.output
+
+
+def test_augment_config_file_overrides_the_defaults(files):
+    cfg = files / "aug.yaml"
+    cfg.write_text("p_ghosts: 0.0\nspike_mm: [2.0, 5.0]\n")
+    run = files / "run-aug"
+    base = ["train", "--data", str(files / "train.h5"), "--out", str(run), "--epochs", "1"]
+    opts = ["--batch-size", "32", "--threads", "1", "--max-profiles", "64", "--no-progress"]
+    res = CliRunner().invoke(app, [*base, *opts, "--augment-config", str(cfg)])
+    assert res.exit_code == 0, res.output
+    aug = json.loads((run / "args.json").read_text())["augmentation"]
+    assert aug["p_ghosts"] == 0.0 and aug["spike_mm"] == [2.0, 5.0]
+    assert aug["p_affine"] == 0.9  # untouched fields keep their defaults
+    cfg.write_text("p_ghost: 0.0\n")
+    res = CliRunner().invoke(app, [*base, *opts, "--augment-config", str(cfg)])
+    assert res.exit_code == 2 and "unknown field(s) p_ghost" in res.output

@@ -67,6 +67,11 @@ def train(
     val_fraction: float = typer.Option(0.1, "--val-fraction", min=0.001, max=0.9),
     max_profiles: int | None = typer.Option(None, "--max-profiles", min=2),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="On-the-fly augmentation."),
+    augment_config: Path | None = typer.Option(
+        None,
+        "--augment-config",
+        help="YAML or JSON file of AugmentConfig fields that override the default augmentation.",
+    ),
     resume: bool = typer.Option(False, "--resume", help="Continue RUN_DIR/checkpoint.pt."),
     init_from: Path | None = typer.Option(
         None, "--init-from", help="Start from another run's best.pt (fresh optimizer and LR)."
@@ -83,6 +88,7 @@ def train(
 
         if not resume and not data.exists():
             raise UserError(f"no dataset file {data}")
+        augmentation = _augmentation(augment_config) if augment_config else {}
         try:
             args = TrainArgs(
                 data=str(data),
@@ -98,6 +104,7 @@ def train(
                 val_fraction=val_fraction,
                 max_profiles=max_profiles,
                 augment=augment,
+                augmentation=augmentation,
                 resume=resume,
                 init_from=str(init_from) if init_from else None,
                 command=_command_line(ctx),
@@ -109,6 +116,33 @@ def train(
             f"done: best validation error {result['best_val_mm']:.4f} mm at epoch "
             f"{result['best_epoch']}; {out}/best.pt"
         )
+
+
+def _augmentation(path: Path) -> dict:
+    """The full augmentation dict: the defaults overridden by the fields in ``path``."""
+    import dataclasses
+
+    import yaml
+
+    from ..model.augment import AugmentConfig
+
+    try:
+        over = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise UserError(f"--augment-config {path}: {exc}") from exc
+    if not isinstance(over, dict):
+        raise UserError(f"--augment-config {path}: expected a mapping of AugmentConfig fields")
+    known = {f.name for f in dataclasses.fields(AugmentConfig)}
+    unknown = sorted(set(over) - known)
+    if unknown:
+        raise UserError(
+            f"--augment-config {path}: unknown field(s) {', '.join(unknown)}; "
+            f"known: {', '.join(sorted(known))}"
+        )
+    try:
+        return AugmentConfig.from_dict({**AugmentConfig().to_dict(), **over}).to_dict()
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"--augment-config {path}: {exc}") from exc
 
 
 def export(
