@@ -28,7 +28,9 @@ One candidate per column is kept by the scanner's multi-reflection selection (``
 ``max_intensity`` (default), ``first`` (nearest the sensor), ``last`` (farthest), ``largest_area``
 (intensity × peak width)). The kept primaries then get speckle jitter along their laser ray,
 Gaussian with the hit material's σ, correlated over ``speckle_corr`` columns, and a bias of up to
-``glint_bias_max`` mm near saturated glints; random single dropouts (``dropout_rate``) and runs
+``glint_bias_max`` mm near saturated glints; primaries on the bead are pushed away from the sensor
+by an exponential offset of mean ``bead_glow_mm`` (the glow of the lit walls around it); random
+single dropouts (``dropout_rate``) and runs
 (``dropout_run_rate``, lengths 1–``dropout_run_max``) remove points; finally x and z are quantised.
 """
 
@@ -72,7 +74,7 @@ class ReflectionConfig(BaseModel):
     threshold: float = Field(0.04, gt=0, description="smallest intensity that is a peak")
     selection: Selection = Field("max_intensity", description="multi-reflection selection mode")
     ghosts: bool = Field(True, description="model glossy inter-reflection ghosts")
-    ghost_gain: float = Field(0.3, ge=0, description="brightness of a perfectly aligned ghost")
+    ghost_gain: float = Field(4.0, ge=0, description="brightness of a perfectly aligned ghost")
     mirror_min_specular: float = Field(
         0.15, ge=0, description="surfaces with specular weight k_s above this act as mirrors"
     )
@@ -81,11 +83,16 @@ class ReflectionConfig(BaseModel):
     bounce_gain: float = Field(1.0, ge=0, description="brightness factor of secondary spots")
     laser_line_width: float = Field(0.5, gt=0, description="laser line width, mm")
     ghost_peak_width: float = Field(2.0, gt=0, description="peak width of a ghost / line width")
-    speckle_scale: float = Field(1.0, ge=0, description="factor on every material's speckle σ")
+    speckle_scale: float = Field(2.0, ge=0, description="factor on every material's speckle σ")
     speckle_corr: float = Field(3.0, ge=0, description="speckle correlation length, columns")
     glint_bias_max: float = Field(0.1, ge=0, description="largest bias near a glint, mm")
     glint_bias_gain: float = Field(0.05, ge=0, description="bias per unit log over-saturation, mm")
-    dropout_rate: float = Field(0.005, ge=0, le=1, description="random single dropouts per point")
+    bead_glow_mm: float = Field(
+        0.4,
+        ge=0,
+        description="mean exponential offset of bead primaries away from the sensor, mm (glow)",
+    )
+    dropout_rate: float = Field(0.003, ge=0, le=1, description="random single dropouts per point")
     dropout_run_rate: float = Field(0.2, ge=0, description="expected dropout runs per profile")
     dropout_run_max: int = Field(30, ge=1, description="longest random dropout run, points")
     spike_rate: float = Field(0.003, ge=0, le=1, description="random spikes per point")
@@ -101,13 +108,14 @@ PRESETS: dict[str, ReflectionConfig] = {
     "default": ReflectionConfig(),
     "heavy-reflection": ReflectionConfig(
         exposure_jitter=0.6,
-        ghost_gain=2.0,
+        ghost_gain=12.0,
         bounce_gain=5.0,
         mirror_min_specular=0.1,
-        speckle_scale=1.5,
+        speckle_scale=3.0,
+        bead_glow_mm=0.8,
         dropout_rate=0.02,
-        dropout_run_rate=1.0,
-        spike_rate=0.015,
+        dropout_run_rate=1.5,
+        spike_rate=0.02,
         glint_bias_max=0.2,
     ),
 }
@@ -306,6 +314,11 @@ def _primaries(caster, spec, hits, lit: _Lit, config, rng, cands: _Candidates) -
     bias_grid = np.maximum(bias_grid, gaussian_filter1d(bias_grid, 1.5, axis=1) * 2.5)
     bias_grid = np.minimum(bias_grid, config.glint_bias_max)
     shift = sigma * noise[pi, mi] + bias_grid[pi, mi]
+    if config.bead_glow_mm > 0 and "bead" in caster.scene.surface_names:
+        # The glow of the lit walls around the bead pulls its stripe centres away from the sensor
+        # (docs/blender.md, calibration): an exponential offset along the laser ray.
+        on_bead = lit.surf == caster.scene.surface_names.index("bead")
+        shift[on_bead] += rng.exponential(config.bead_glow_mm, int(on_bead.sum()))
     xz_noisy = xz_p + shift[:, None] * dirs2[mi]
     width_p = config.laser_line_width * (1.0 + over)
     cands.add(pi[sel], mi[sel], xz_noisy[sel], lit.inten[sel], width_p[sel], 0)
