@@ -1703,12 +1703,43 @@ def smooth_share(profile: np.ndarray, tol_mm: float = 0.3) -> float:
         In [0, 1]; 1.0 for fewer than three valid points.
     """
     p = np.asarray(profile, dtype=np.float64)
-    v = p[np.isfinite(p).all(axis=1)]
-    # Every 4th point decides "one line or circle?" as well as all of them, at a quarter the cost.
-    v = v[::4] if len(v) >= 160 else v
-    return float(
-        _smooth_share(np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), tol_mm)
-    )
+    if p.ndim != 2 or p.shape[1] < 2:
+        raise ValueError(f"profile must have shape (M, 2), got {p.shape}")
+    if not (p.flags.c_contiguous and p.flags.writeable):
+        p = np.array(p, order="C")  # one compiled signature
+    return float(_smooth_share_rows(p, float(tol_mm)))
+
+
+@njit(cache=True, nogil=True)
+def _smooth_share_rows(p, tol):
+    """:func:`_smooth_share` of the rows of ``p`` (M, C) that are finite in every column.
+
+    Every 4th of them decides "one line or circle?" as well as all of them, at a quarter the cost
+    (when there are at least 160).
+    """
+    m, ncol = p.shape
+    finite = np.empty(m, np.bool_)
+    n = 0
+    for i in range(m):
+        f = True
+        for c in range(ncol):
+            if not math.isfinite(p[i, c]):
+                f = False
+        finite[i] = f
+        n += f
+    step = 4 if n >= 160 else 1
+    x = np.empty((n + step - 1) // step)
+    z = np.empty_like(x)
+    j = 0
+    k = 0
+    for i in range(m):
+        if finite[i]:
+            if j % step == 0:
+                x[k] = p[i, 0]
+                z[k] = p[i, 1]
+                k += 1
+            j += 1
+    return _smooth_share(x, z, tol)
 
 
 @njit(cache=True, nogil=True)
@@ -1916,8 +1947,9 @@ def correct_corners(
     if out is None:
         return _empty_result(p, init, groove, 7)
     p2, p4 = t.seg_lo[t.bead], t.seg_hi[t.bead]
-    width = float(np.hypot(*(init[p4] - init[p2])))
-    if groove.name == "vgroove" and params.apex_mm <= width < params.open_root_mm:
+    if groove.name == "vgroove" and (
+        params.apex_mm <= float(np.hypot(*(init[p4] - init[p2]))) < params.open_root_mm
+    ):
         # An open V root (P2 = P3 = P4) or a narrow bead? Try both, keep the better fit.
         alt = init.copy()
         alt[[p2, 2, p4]] = init[[p2, 2, p4]].mean(axis=0)
@@ -1982,28 +2014,32 @@ def _result(p, init, groove, t, out) -> CorrectionResult:
     ) = out
     segs = groove.segment_names
     rejected = reason != 0
+    # .tolist() gives the Python floats / ints the dicts hold, at a fraction of per-item indexing.
+    guard_rows = guards.tolist()
     return CorrectionResult(
         points=init.copy() if rejected else pts,
         noise_mask=noise,
-        segment_rms={s: float(rms[i]) for i, s in enumerate(segs)},
+        segment_rms=dict(zip(segs, rms.tolist(), strict=True)),
         rms_mm=float(rms_all),
         iterations=int(it),
         converged=bool(converged),
         rejected=rejected,
         reason=REASONS[int(reason)],
-        coverage={s: float(cov[i]) for i, s in enumerate(segs)},
-        initial=init.copy(),
+        coverage=dict(zip(segs, cov.tolist(), strict=True)),
+        initial=init,
         corrected=np.zeros(len(init), bool) if rejected else corrected,
         corner_sin=csin,
-        segment_kind={s: _KIND_NAMES[int(models[i, 0])] for i, s in enumerate(segs)},
-        segment_points={s: int(cnts[i]) for i, s in enumerate(segs)},
+        segment_kind={
+            s: _KIND_NAMES[int(k)] for s, k in zip(segs, models[:, 0].tolist(), strict=True)
+        },
+        segment_points=dict(zip(segs, cnts.tolist(), strict=True)),
         labels=labels,
         fitted=used,
         models=models,
         apex=bool(apex),
         last_move_mm=float(last_move),
-        guard_mm={s: (float(guards[i, 0]), float(guards[i, 1])) for i, s in enumerate(segs)},
-        corner_gap_mm=gaps.copy(),
+        guard_mm={s: (g[0], g[1]) for s, g in zip(segs, guard_rows, strict=True)},
+        corner_gap_mm=gaps,
     )
 
 

@@ -1,6 +1,8 @@
 """Input encoding: a scanner profile (M points, NaN = invalid) to the network's (3, 128) input.
 
-Pure numpy and vectorised over profiles; it runs on the real-time path at batch 1.
+Vectorised numpy over large batches; a compiled (numba) per-profile kernel for a few profiles, the
+real-time path at batch 1. Both give the same result (the kernel repeats numpy's summation order and
+``np.interp``; see :func:`_encode_rows`).
 
 The encoding, step by step (all constants are fields of :class:`EncodingConfig` and go into the
 model card, so inference reproduces training exactly):
@@ -25,11 +27,13 @@ frame is marked invalid, its input is all zeros and :func:`decode` returns NaN r
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 CHANNELS = ("x", "z", "valid")
 """Names of the input channels, in order."""
@@ -94,6 +98,10 @@ class EncodingConfig:
 
 
 DEFAULT_ENCODING = EncodingConfig()
+
+SMALL_BATCH = 4
+"""Batches up to this many profiles are encoded by the compiled per-profile kernel, larger ones by
+the vectorised numpy code (which pays off only over many rows)."""
 
 
 @dataclass(frozen=True)
@@ -162,6 +170,22 @@ def encode(
     length = config.length
     if m < length:
         raise ValueError(f"profiles need at least {length} points (columns), got {m}")
+    starts, cols_per_bin = _bin_layout(m, length)
+    if n <= SMALL_BATCH:
+        x = np.empty((n, 3, length), dtype=np.float32)
+        centre = np.empty((n, 2))
+        ok = np.empty(n, dtype=np.bool_)
+        _encode_rows(
+            np.ascontiguousarray(p, dtype=np.float64),
+            starts,
+            cols_per_bin,
+            1.0 / config.scale_mm,
+            config.min_valid_bins,
+            x,
+            centre,
+            ok,
+        )
+        return x, Frames(centre=centre, scale=float(config.scale_mm), ok=ok)
     # Work on coordinates as rows, (N, 2, M): sorting and bin sums then run along contiguous memory
     # and the result already has the network's channel layout.
     pt = np.empty((n, 2, m), dtype=np.float64)
@@ -179,7 +203,6 @@ def encode(
 
     # Sums over each bin's columns. Invalid points contribute 0; a row without valid points has a
     # NaN centre only where it is replaced by 0 anyway.
-    starts, cols_per_bin = _bin_layout(m, length)
     rel = np.where(valid[:, None, :], pt - centre[:, :, None], 0.0)
     sums = np.add.reduceat(rel, starts, axis=2)  # (N, 2, L)
     count = np.add.reduceat(valid, starts, axis=1, dtype=np.float64)  # (N, L)
@@ -214,16 +237,8 @@ def _fill_gaps(values: np.ndarray, has: np.ndarray) -> np.ndarray:
     Rows without any filled bin are left as they are (the caller zeroes them)."""
     if has.all():
         return values
-    n, length = has.shape
+    length = has.shape[1]
     idx = np.arange(length)
-    if n <= 4:
-        # Few rows (the real-time path): np.interp per row is cheaper than the vectorised form.
-        out = values.copy()
-        for i in np.flatnonzero(~has.all(axis=1) & has.any(axis=1)):
-            known = idx[has[i]]
-            for c in range(values.shape[1]):
-                out[i, c] = np.interp(idx, known, values[i, c, has[i]])
-        return out
     prev = np.maximum.accumulate(np.where(has, idx, -1), axis=1)
     nxt = np.minimum.accumulate(np.where(has, idx, length)[:, ::-1], axis=1)[:, ::-1]
     prev = np.where(prev < 0, nxt, prev)
@@ -235,6 +250,130 @@ def _fill_gaps(values: np.ndarray, has: np.ndarray) -> np.ndarray:
     v0 = np.take_along_axis(values, np.broadcast_to(prev, values.shape), axis=2)
     v1 = np.take_along_axis(values, np.broadcast_to(nxt, values.shape), axis=2)
     return np.where(has[:, None, :], values, v0 + t * (v1 - v0))
+
+
+@njit(cache=True, nogil=True)
+def _pairwise_sum(a, lo, hi):
+    """Sum of ``a[lo:hi]`` in numpy's pairwise order (``pairwise_sum`` in its ``add`` loops)."""
+    n = hi - lo
+    if n < 8:
+        res = -0.0
+        for i in range(lo, hi):
+            res += a[i]
+        return res
+    if n <= 128:
+        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+        i = lo + 8
+        while i < hi - n % 8:
+            r0 += a[i]
+            r1 += a[i + 1]
+            r2 += a[i + 2]
+            r3 += a[i + 3]
+            r4 += a[i + 4]
+            r5 += a[i + 5]
+            r6 += a[i + 6]
+            r7 += a[i + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < hi:
+            res += a[i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise_sum(a, lo, lo + n2) + _pairwise_sum(a, lo + n2, hi)
+
+
+@njit(cache=True, nogil=True)
+def _median(v, n):
+    """Median of ``v[:n]`` (n > 0): the mean of its order statistics (n - 1) // 2 and n // 2."""
+    k = (n - 1) // 2
+    part = np.partition(v[:n], k)
+    lo = part[k]
+    hi = lo
+    if n % 2 == 0:
+        hi = part[k + 1]
+        for j in range(k + 2, n):
+            hi = min(hi, part[j])
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True, nogil=True)
+def _encode_rows(p, starts, cols_per_bin, inv_scale, min_valid_bins, x, centre, ok):
+    """:func:`encode` one profile at a time into ``x`` (N, 3, L), ``centre`` (N, 2), ``ok`` (N,).
+
+    The same arithmetic as the vectorised numpy code, in the same order: bin sums as
+    ``np.add.reduceat`` forms them (first element plus the pairwise sum of the rest, invalid points
+    as zeros), gaps filled by ``np.interp`` — so the result is bit-identical to it.
+    """
+    n, m = p.shape[0], p.shape[1]
+    length = starts.shape[0]
+    vx = np.empty(m)
+    vz = np.empty(m)
+    valid = np.empty(m, np.bool_)
+    rel = np.empty((2, m))
+    means = np.empty((2, length))
+    count = np.empty(length)
+    grid = np.arange(length).astype(np.float64)
+    known = np.empty(length)
+    kv = np.empty(length)
+    for i in range(n):
+        nv = 0
+        for j in range(m):
+            a = p[i, j, 0]
+            b = p[i, j, 1]
+            v = not (math.isnan(a) or math.isnan(b))
+            valid[j] = v
+            if v:
+                vx[nv] = a
+                vz[nv] = b
+                nv += 1
+        x[i] = 0.0
+        centre[i] = np.nan
+        ok[i] = False
+        if nv == 0:
+            continue
+        cx = _median(vx, nv)
+        cz = _median(vz, nv)
+        for j in range(m):
+            if valid[j]:
+                rel[0, j] = p[i, j, 0] - cx
+                rel[1, j] = p[i, j, 1] - cz
+            else:
+                rel[0, j] = 0.0
+                rel[1, j] = 0.0
+        n_has = 0
+        for k in range(length):
+            lo = starts[k]
+            hi = starts[k + 1] if k + 1 < length else m
+            c = 0
+            for j in range(lo, hi):
+                c += valid[j]
+            count[k] = c
+            d = max(float(c), 1.0)
+            means[0, k] = (rel[0, lo] + _pairwise_sum(rel[0], lo + 1, hi)) / d
+            means[1, k] = (rel[1, lo] + _pairwise_sum(rel[1], lo + 1, hi)) / d
+            if c > 0:
+                known[n_has] = k
+                n_has += 1
+        if n_has < min_valid_bins:
+            continue
+        for ch in range(2):
+            if n_has < length:
+                for q in range(n_has):
+                    kv[q] = means[ch, int(known[q])]
+                filled = np.interp(grid, known[:n_has], kv[:n_has])
+                for k in range(length):
+                    x[i, ch, k] = filled[k] * inv_scale
+            else:
+                for k in range(length):
+                    x[i, ch, k] = means[ch, k] * inv_scale
+        for k in range(length):
+            x[i, 2, k] = count[k] / cols_per_bin[k]
+        centre[i, 0] = cx
+        centre[i, 1] = cz
+        ok[i] = True
 
 
 def encode_points(points: np.ndarray, frames: Frames) -> np.ndarray:

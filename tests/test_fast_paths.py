@@ -1,0 +1,107 @@
+"""The compiled fast paths give the same results as the numpy code they replace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from weldgroove.correct import smooth_share
+from weldgroove.model.encoding import SMALL_BATCH, EncodingConfig, _bin_layout, encode
+
+
+def _reference(p: np.ndarray, config: EncodingConfig) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The numpy encoding of one profile, step by step: np.add.reduceat sums, np.interp gaps."""
+    valid = ~np.isnan(p).any(axis=1)
+    length = config.length
+    x = np.zeros((3, length), np.float32)
+    if not valid.any():
+        return x, np.full(2, np.nan), False
+    centre = np.median(p[valid], axis=0)
+    starts, cols = _bin_layout(len(p), length)
+    rel = np.where(valid[:, None], p - centre, 0.0).T
+    sums = np.add.reduceat(rel, starts, axis=1)
+    count = np.add.reduceat(valid, starts, dtype=np.float64)
+    has = count > 0
+    if has.sum() < config.min_valid_bins:
+        return x, np.full(2, np.nan), False
+    means = sums / np.maximum(count, 1.0)
+    idx = np.arange(length)
+    if not has.all():
+        means = np.stack([np.interp(idx, idx[has], m[has]) for m in means])
+    x[:2] = means * (1.0 / config.scale_mm)
+    x[2] = count / cols
+    return x, centre, True
+
+
+def _profiles(m: int, n: int, seed: int) -> np.ndarray:
+    """Noisy profiles with gaps, scattered invalid points, half-invalid rows and empty ends."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((n, m, 2))
+    for i in range(n):
+        x = np.sort(rng.uniform(-50, 50, m))
+        z = 250 + rng.normal(0, 5, m) * rng.choice([1e-3, 1.0, 100.0])
+        p = np.stack([x, z], axis=1)
+        for _ in range(rng.integers(0, 6)):
+            a, b = sorted(rng.integers(0, m, 2))
+            p[a:b] = np.nan
+        if i % 3 == 0:
+            p[rng.random(m) < 0.3, rng.integers(0, 2)] = np.nan
+        if i % 7 == 1:
+            p[: m // 3] = np.nan
+        out[i] = p
+    out[-1] = np.nan  # no valid point at all
+    out[-2, : m - 20] = np.nan  # too few bins
+    return out
+
+
+@pytest.mark.parametrize("m", [128, 640, 1000, 1024, 1280, 2048, 20000])
+def test_compiled_encoding_is_bit_identical_to_numpy(m):
+    cfg = EncodingConfig()
+    for p in _profiles(m, 25, seed=m):
+        x, frames = encode(p, cfg)
+        ref_x, ref_c, ref_ok = _reference(p, cfg)
+        assert frames.ok[0] == ref_ok
+        np.testing.assert_array_equal(x[0], ref_x)
+        np.testing.assert_array_equal(frames.centre[0], ref_c)
+
+
+def test_compiled_encoding_of_a_few_profiles_matches_the_vectorised_batch():
+    profiles = _profiles(640, 3 * SMALL_BATCH, seed=3)
+    batch, fb = encode(profiles)  # the vectorised numpy path
+    for start in range(0, len(profiles), SMALL_BATCH):
+        few, ff = encode(profiles[start : start + SMALL_BATCH])  # the compiled path
+        rows = slice(start, start + SMALL_BATCH)
+        np.testing.assert_array_equal(ff.ok, fb.ok[rows])
+        np.testing.assert_array_equal(ff.centre, fb.centre[rows])
+        # Gaps are filled by np.interp here and by the vectorised formula there: the same up to
+        # float32 rounding; bins without gaps are the same bit for bit.
+        np.testing.assert_allclose(few, batch[rows], atol=1e-6, rtol=0)
+        np.testing.assert_array_equal(few[:, 2], batch[rows, 2])
+
+
+def test_compiled_encoding_takes_float32_and_strided_profiles():
+    p = _profiles(1024, 4, seed=5)
+    x64, f64 = encode(p)
+    x32, f32 = encode(p.astype(np.float32))
+    ref = [_reference(q, EncodingConfig()) for q in p.astype(np.float32).astype(np.float64)]
+    np.testing.assert_array_equal(x32, np.stack([r[0] for r in ref]))
+    np.testing.assert_array_equal(f32.ok, [r[2] for r in ref])
+    wide = np.repeat(p, 2, axis=2)[:, :, ::2]  # a non-contiguous view of p
+    xs, fs = encode(wide)
+    np.testing.assert_array_equal(xs, x64)
+    np.testing.assert_array_equal(fs.centre, f64.centre)
+
+
+def test_smooth_share_is_the_same_for_any_memory_layout():
+    p = _profiles(640, 6, seed=9)
+    for q in p[:-1]:
+        share = smooth_share(q)
+        assert 0.0 <= share <= 1.0
+        ro = q.copy()
+        ro.flags.writeable = False
+        assert smooth_share(ro) == share
+        assert smooth_share(np.asfortranarray(q)) == share
+        assert smooth_share(q.astype(np.float32)) == smooth_share(q.astype(np.float32).copy())
+    assert smooth_share(p[-1]) == 1.0  # no valid point
+    with pytest.raises(ValueError, match="shape"):
+        smooth_share(np.zeros(10))
