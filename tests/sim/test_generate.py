@@ -153,3 +153,30 @@ def test_cli_scan_plan(tmp_path):
     np.testing.assert_allclose(ds.meta["phi_deg"], np.linspace(0, 30, 12))
     assert len(np.unique(ds.meta["joint_id"])) == 1
     np.testing.assert_array_equal(ds.meta["section"], (np.linspace(0, 30, 12) >= 30).astype(int))
+
+
+def test_reflection_ranges_draw_per_scene_within_bounds():
+    from weldgroove.simulate.generate import scene_reflection
+
+    cfg = load_config("train")
+    assert cfg.reflection_ranges["ghost_gain"] == (1.0, 8.0)
+    draws = [scene_reflection(cfg, np.random.default_rng(s)) for s in range(50)]
+    gains = np.array([d.ghost_gain for d in draws])
+    glow = np.array([d.bead_glow_mm for d in draws])
+    assert gains.min() >= 1.0 and gains.max() <= 8.0 and gains.std() > 1.0
+    assert glow.min() >= 0.0 and glow.max() <= 0.5
+    # fields without a range keep the configured value; the draw is reproducible
+    assert {d.spike_rate for d in draws} == {cfg.reflection.spike_rate}
+    assert scene_reflection(cfg, np.random.default_rng(3)) == draws[3]
+    # no ranges: the configured model itself, and no random draw is consumed
+    plain = load_config("test")
+    rng = np.random.default_rng(0)
+    assert scene_reflection(plain, rng) is plain.reflection
+    assert rng.random() == np.random.default_rng(0).random()
+
+
+def test_reflection_ranges_refuse_unknown_or_reversed_fields():
+    with pytest.raises(ConfigError, match="not a numeric ReflectionConfig field"):
+        load_config("train", overrides={"reflection_ranges": {"selection": [0, 1]}})
+    with pytest.raises(ConfigError, match="high < low"):
+        load_config("train", overrides={"reflection_ranges": {"ghost_gain": [3.0, 1.0]}})

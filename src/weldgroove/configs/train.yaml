@@ -11,6 +11,11 @@ seam_step: 1.5
 view_fraction: [0.4, 0.6]   # optical axis at this fraction of the groove angle from the leg
 jitter: {standoff: 20.0, tilt: 5.0, roll: 8.0, yaw: 3.0, lateral: 5.0}
 material_jitter: {albedo: [0.7, 1.3], specular: [0.6, 1.5], roughness: [0.7, 1.4]}
+# Domain randomisation of the noise model around its calibrated defaults (docs/blender.md): per
+# scene, mirror ghosts from weaker to stronger than the default 4.0, the speckle from the fast
+# backend's former to 1.5 x Blender's, and the bead glow Blender's triangulated route shows (0.4 mm)
+# in a part of the scenes.
+reflection_ranges: {ghost_gain: [1.0, 8.0], speckle_scale: [1.0, 3.0], bead_glow_mm: [0.0, 0.5]}
 tjoint:
   leg_diameter: [600.0, 2000.0]
   beta: [0.3, 0.9]

@@ -144,6 +144,11 @@ class GeneratorConfig(_Model):
     )
     material_jitter: MaterialJitter = MaterialJitter()
     reflection: ReflectionConfig = ReflectionConfig()
+    reflection_ranges: dict[str, Range] = Field(
+        default_factory=dict,
+        description="per-scene uniform draws of numeric ReflectionConfig fields, overriding "
+        "`reflection` (domain randomisation of the noise model)",
+    )
     tjoint: TJointDistribution = TJointDistribution()
     vgroove: VGrooveDistribution = VGrooveDistribution()
     scan: ScanPlanConfig = ScanPlanConfig()
@@ -152,6 +157,23 @@ class GeneratorConfig(_Model):
     )
     scenes_per_shard: int = Field(8, ge=1, description="scenes per shard file (resume granularity)")
     backend: Literal["raycast"] = "raycast"
+
+    @field_validator("reflection_ranges", mode="after")
+    @classmethod
+    def _reflection_ranges_ok(cls, v: dict[str, Range]) -> dict[str, Range]:
+        numeric = {
+            name
+            for name, f in ReflectionConfig.model_fields.items()
+            if f.annotation in (float, int)
+        }
+        for name, rng in v.items():
+            if name not in numeric:
+                raise ValueError(
+                    f"reflection_ranges: {name!r} is not a numeric ReflectionConfig field; "
+                    f"known: {', '.join(sorted(numeric))}"
+                )
+            _check_range(rng)
+        return v
 
     def to_json_dict(self) -> dict:
         return self.model_dump(mode="json")

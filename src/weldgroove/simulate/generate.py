@@ -34,7 +34,7 @@ from ..labels import derivative_corners
 from ..sensor import ScannerSpec
 from .config import GeneratorConfig
 from .materials import Material
-from .noise import render_profiles
+from .noise import ReflectionConfig, render_profiles
 from .plan import PoseJitter, tjoint_poses, vgroove_poses
 from .raycast import SceneCaster
 from .scene import build_tjoint_scene, build_vgroove_scene, ground_truth
@@ -146,6 +146,19 @@ def _materials(rng: np.random.Generator, cfg: GeneratorConfig, names) -> dict[st
                 raise ValueError(f"materials.{name}: {exc}") from None
         out[name] = base.scaled(albedo=fa, specular=fs, roughness_across=fr, roughness_along=fr)
     return out
+
+
+def scene_reflection(cfg: GeneratorConfig, rng: np.random.Generator) -> ReflectionConfig:
+    """The noise model of one scene: ``cfg.reflection`` with each field of
+    ``cfg.reflection_ranges`` drawn uniformly (in sorted field order; no draw when it is empty)."""
+    if not cfg.reflection_ranges:
+        return cfg.reflection
+    update = {}
+    for name in sorted(cfg.reflection_ranges):
+        lo, hi = cfg.reflection_ranges[name]
+        v = float(rng.uniform(lo, hi))
+        update[name] = round(v) if ReflectionConfig.model_fields[name].annotation is int else v
+    return ReflectionConfig.model_validate({**cfg.reflection.model_dump(), **update})
 
 
 def _jitter(j) -> PoseJitter:
@@ -318,7 +331,7 @@ def render_scene(
     t1 = clock()
     caster = SceneCaster(scene)
     t2 = clock()
-    scan = render_profiles(caster, spn, T, config.reflection, rng)
+    scan = render_profiles(caster, spn, T, scene_reflection(config, rng), rng)
     feats = ground_truth(scene, T)
     t3 = clock()
     take = slice(0, hi - lo)

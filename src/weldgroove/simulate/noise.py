@@ -88,7 +88,7 @@ class ReflectionConfig(BaseModel):
     glint_bias_max: float = Field(0.1, ge=0, description="largest bias near a glint, mm")
     glint_bias_gain: float = Field(0.05, ge=0, description="bias per unit log over-saturation, mm")
     bead_glow_mm: float = Field(
-        0.4,
+        0.0,
         ge=0,
         description="mean exponential offset of bead primaries away from the sensor, mm (glow)",
     )
@@ -112,7 +112,7 @@ PRESETS: dict[str, ReflectionConfig] = {
         bounce_gain=5.0,
         mirror_min_specular=0.1,
         speckle_scale=3.0,
-        bead_glow_mm=0.8,
+        bead_glow_mm=0.4,
         dropout_rate=0.02,
         dropout_run_rate=1.5,
         spike_rate=0.02,
