@@ -571,6 +571,74 @@ def _circle(x, z, keep, n):
 
 
 @njit(cache=True)
+def _select(a, k, n):
+    """The k-th smallest of ``a[:n]`` (no NaN), reordering ``a`` in place: quickselect with
+    Hoare's partition around a median of three."""
+    lo = 0
+    hi = n - 1
+    while hi > lo:
+        mid = (lo + hi) >> 1
+        if a[mid] < a[lo]:
+            a[lo], a[mid] = a[mid], a[lo]
+        if a[hi] < a[mid]:
+            a[hi], a[mid] = a[mid], a[hi]
+            if a[mid] < a[lo]:
+                a[lo], a[mid] = a[mid], a[lo]
+        pivot = a[mid]
+        i = lo
+        j = hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while pivot < a[j]:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return a[k]
+
+
+@njit(cache=True)
+def _has_nan(r, n):
+    for i in range(n):
+        if math.isnan(r[i]):
+            return True
+    return False
+
+
+@njit(cache=True)
+def _kth_smallest(r, n, k):
+    """``np.partition(r[:n], k)[k]`` without its copies; ``r`` is left as it is."""
+    if _has_nan(r, n):
+        return np.partition(r[:n].copy(), k)[k]
+    return _select(r[:n].copy(), k, n)
+
+
+@njit(cache=True)
+def _median(r, n):
+    """``np.median(r[:n])``: an order statistic, or the mean of the middle two; ``r`` is left as
+    it is."""
+    if n == 0 or _has_nan(r, n):
+        return np.median(r[:n])
+    a = r[:n].copy()
+    half = n >> 1
+    if n & 1:
+        return _select(a, half, n)
+    lo = _select(a, half - 1, n)
+    hi = a[half]
+    for i in range(half + 1, n):
+        hi = min(hi, a[i])
+    return (lo + hi) / 2
+
+
+@njit(cache=True)
 def _trim_keep(r, keep, n, frac):
     """Keep the ``frac`` share of points with the smallest residuals (a least-trimmed C-step)."""
     h = max(int(frac * n), 2)
@@ -578,7 +646,7 @@ def _trim_keep(r, keep, n, frac):
         for i in range(n):
             keep[i] = True
         return
-    cut = np.partition(r[:n].copy(), h - 1)[h - 1]
+    cut = _kth_smallest(r, n, h - 1)
     for i in range(n):
         keep[i] = r[i] <= cut
 
@@ -586,7 +654,7 @@ def _trim_keep(r, keep, n, frac):
 @njit(cache=True)
 def _threshold_keep(r, keep, n, trim_k, floor):
     """Keep residuals within max(floor, trim_k · robust sigma); True when the set changed."""
-    thr = max(floor, trim_k * 1.4826 * np.median(r[:n]))
+    thr = max(floor, trim_k * 1.4826 * _median(r, n))
     changed = False
     for i in range(n):
         k = r[i] <= thr
@@ -718,32 +786,64 @@ def _intersect(ma, mb, refx, refz):
 
 
 @njit(cache=True)
+def _nearest_sq(x, z, n, px, pz):
+    """Index of the first of the points nearest to (px, pz), and its squared distance (−1, inf
+    when none is finite). Four interleaved running minima, merged by (distance, index): the same
+    answer as one pass, without one long chain of dependent compares."""
+    b0 = b1 = b2 = b3 = np.inf
+    i0 = i1 = i2 = i3 = -1
+    i = 0
+    while i + 4 <= n:
+        d0 = (x[i] - px) ** 2 + (z[i] - pz) ** 2
+        d1 = (x[i + 1] - px) ** 2 + (z[i + 1] - pz) ** 2
+        d2 = (x[i + 2] - px) ** 2 + (z[i + 2] - pz) ** 2
+        d3 = (x[i + 3] - px) ** 2 + (z[i + 3] - pz) ** 2
+        if d0 < b0:
+            b0 = d0
+            i0 = i
+        if d1 < b1:
+            b1 = d1
+            i1 = i + 1
+        if d2 < b2:
+            b2 = d2
+            i2 = i + 2
+        if d3 < b3:
+            b3 = d3
+            i3 = i + 3
+        i += 4
+    while i < n:
+        d0 = (x[i] - px) ** 2 + (z[i] - pz) ** 2
+        if d0 < b0:
+            b0 = d0
+            i0 = i
+        i += 1
+    best = i0
+    bd = b0
+    if b1 < bd or (b1 == bd and 0 <= i1 < best):
+        bd = b1
+        best = i1
+    if b2 < bd or (b2 == bd and 0 <= i2 < best):
+        bd = b2
+        best = i2
+    if b3 < bd or (b3 == bd and 0 <= i3 < best):
+        bd = b3
+        best = i3
+    return best, bd
+
+
+@njit(cache=True)
 def _nearest(x, z, n, px, pz):
-    best = -1
-    bd = np.inf
-    for i in range(n):
-        d = (x[i] - px) ** 2 + (z[i] - pz) ** 2
-        if d < bd:
-            bd = d
-            best = i
+    best, bd = _nearest_sq(x, z, n, px, pz)
     return best, math.sqrt(bd)
 
 
 @njit(cache=True)
 def _nearest_all(x, z, n, cur, idx, dmin):
-    """Index of (and distance to) the valid point nearest to each corner, in one pass."""
-    K = cur.shape[0]
-    for k in range(K):
-        idx[k] = -1
-        dmin[k] = np.inf
-    for i in range(n):
-        for k in range(K):
-            d = (x[i] - cur[k, 0]) ** 2 + (z[i] - cur[k, 1]) ** 2
-            if d < dmin[k]:
-                dmin[k] = d
-                idx[k] = i
-    for k in range(K):
-        dmin[k] = math.sqrt(dmin[k])
+    """Index of (and distance to) the valid point nearest to each corner (the first of equals)."""
+    for k in range(cur.shape[0]):
+        best, bd = _nearest_sq(x, z, n, cur[k, 0], cur[k, 1])
+        idx[k] = best
+        dmin[k] = math.sqrt(bd)
 
 
 @njit(cache=True)
@@ -1602,7 +1702,7 @@ def _correct_kernel(
     for i in range(0, n - 1, 4):
         steps[nst] = _hyp(x[i + 1] - x[i], z[i + 1] - z[i])
         nst += 1
-    spacing = np.median(steps[:nst]) if nst > 0 else 0.0
+    spacing = _median(steps, nst) if nst > 0 else 0.0
     max_gap = max(3.0 * spacing, prm[19])
     covered = np.zeros(S)
     prev = np.full(S, -1, np.int64)
