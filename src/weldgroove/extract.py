@@ -315,11 +315,11 @@ def decide_status(
     if all(corr.coverage[s] < params.min_side_coverage for s in sides):
         names = " and ".join(sides)
         return Status.NO_GROOVE, f"no points on the groove's {names}: the profile misses the groove"
-    pts = corr.points
-    a, b, c = pts[0], pts[-1], pts[2]
-    ab = b - a
-    L = float(np.hypot(*ab))
-    depth = abs(ab[0] * (c[1] - a[1]) - ab[1] * (c[0] - a[0])) / L if L > 0 else 0.0
+    rows = corr.points.tolist()  # Python floats: the same arithmetic, without numpy scalars
+    (ax, az), (bx, bz), (cx, cz) = rows[0], rows[-1], rows[2]
+    abx, abz = bx - ax, bz - az
+    L = float(np.hypot(abx, abz))
+    depth = abs(abx * (cz - az) - abz * (cx - ax)) / L if L > 0 else 0.0
     if depth < params.min_depth_mm:
         return Status.NO_GROOVE, (
             f"groove depth {depth:.2f} mm (P3 to the line P1–P5) is below {params.min_depth_mm} mm"
@@ -378,12 +378,12 @@ def decide_status(
                 f"zone, below {math.degrees(math.asin(params.min_heel_sin)):.0f}°): the root toe "
                 "P2 is poorly determined there"
             )
-    for k, s in enumerate(corr.corner_sin):
-        if np.isfinite(s) and s < params.min_corner_sin:
+    for k, s in enumerate(corr.corner_sin.tolist()):
+        if math.isfinite(s) and s < params.min_corner_sin:
             return Status.LOW_CONFIDENCE, (
                 f"{names[k]} ill-conditioned: its fits meet at {math.degrees(math.asin(s)):.1f}°"
             )
-    share = corr.noise_mask.sum() / max(n_valid, 1)
+    share = np.count_nonzero(corr.noise_mask) / max(n_valid, 1)
     if share > params.max_noise_share:
         return Status.LOW_CONFIDENCE, (
             f"{share:.0%} of the points are noise, above {params.max_noise_share:.0%}"

@@ -419,5 +419,6 @@ def decode(y: np.ndarray, frames: Frames) -> np.ndarray:
     if y.ndim != 2 or y.shape[1] % 2 or len(y) != len(frames):
         raise ValueError(f"y must be (N={len(frames)}, 2K), got shape {y.shape}")
     pts = frames.centre[:, None, :] + frames.scale * y.reshape(len(y), -1, 2)
-    pts[~frames.ok] = np.nan
+    if not frames.ok.all():
+        pts[~frames.ok] = np.nan
     return pts

@@ -83,7 +83,10 @@ class OnnxGrooveModel:
         self.point_names = tuple(card.point_names)
         self.encoding = EncodingConfig.from_dict(card.encoding)
         self._input = card.input.name
-        self._output = card.output.name
+        self._outputs = [card.output.name]
+        # The session's compiled run: InferenceSession.run adds per-call input-name checks and
+        # provider fallbacks, which a CPU session whose graph was checked on load does not need.
+        self._run = getattr(session, "_sess", session).run
 
     @classmethod
     def load(
@@ -187,7 +190,7 @@ class OnnxGrooveModel:
 
     def run_encoded(self, x: np.ndarray) -> np.ndarray:
         """Run the network on encoded inputs (N, C, L) float32; returns (N, 2K) normalised."""
-        return self.session.run([self._output], {self._input: x})[0]  # type: ignore[attr-defined]
+        return self._run(self._outputs, {self._input: x}, None)[0]
 
     def predict(self, profiles: np.ndarray) -> np.ndarray:
         """Feature points of profiles.
@@ -204,8 +207,7 @@ class OnnxGrooveModel:
         """
         single = np.ndim(profiles) == 2
         x, frames = encode(profiles, self.encoding)
-        y = self.run_encoded(x)
-        pts = decode(y, frames)
+        pts = decode(self._run(self._outputs, {self._input: x}, None)[0], frames)
         return pts[0] if single else pts
 
     def __repr__(self) -> str:
