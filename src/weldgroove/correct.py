@@ -906,7 +906,7 @@ def _join_distance(x, z, n, start, step, cx, cz, model, thr, g_max):
 
 
 @njit(cache=True)
-def _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh):
+def _adapt_guards(x, z, n, cur, near, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh):
     """Set each corner's guard band to the extent of its toe fillet or chamfer.
 
     Walking away from a corner along each neighbouring segment, the profile joins that segment's
@@ -914,16 +914,13 @@ def _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh
     fillet between two surfaces has both tangent points at (nearly) the same distance from the
     corner, so the guard on both sides is the larger join distance, or the join distance on the
     long side when the other side is the short bead (whose own fit is the uncertain one). Clamped
-    to [guard_min_mm, guard_max_mm], with a 15 % margin."""
+    to [guard_min_mm, guard_max_mm], with a 15 % margin. ``near`` holds the index of the point
+    nearest to each corner (:func:`_nearest_all`)."""
     g_min = prm[20]
     g_max = prm[21]
     g_k = prm[22]
     g_floor = prm[23]
     S = seg_lo.shape[0]
-    K = cur.shape[0]
-    idx = np.empty(K, np.int64)
-    dmin = np.empty(K)
-    _nearest_all(x, z, n, cur, idx, dmin)
     for a in range(S - 1):
         b = a + 1
         k = seg_hi[a]
@@ -936,11 +933,13 @@ def _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh
         if ok_a:
             thr = max(g_k * rms[a], g_floor)
             da = _join_distance(
-                x, z, n, idx[k] - 1, -1, cur[k, 0], cur[k, 1], models[a], thr, g_max
+                x, z, n, near[k] - 1, -1, cur[k, 0], cur[k, 1], models[a], thr, g_max
             )
         if ok_b:
             thr = max(g_k * rms[b], g_floor)
-            db = _join_distance(x, z, n, idx[k] + 1, 1, cur[k, 0], cur[k, 1], models[b], thr, g_max)
+            db = _join_distance(
+                x, z, n, near[k] + 1, 1, cur[k, 0], cur[k, 1], models[b], thr, g_max
+            )
         ok_a = ok_a and da >= 0.0
         ok_b = ok_b and db >= 0.0
         if ok_a and ok_b:
@@ -1002,6 +1001,7 @@ def _fit_segments(
     z,
     n,
     cur,
+    near,
     seg_lo,
     seg_hi,
     seg_curve,
@@ -1017,7 +1017,8 @@ def _fit_segments(
     gsh,
     cand,
 ):
-    """Assign points to segments by the current corners and fit each one robustly.
+    """Assign points to segments by the current corners (``near``: each corner's nearest point)
+    and fit each one robustly.
 
     ``cand`` holds each point's candidate segment from the previous round (−1: none); when the
     new assignment is the same, the fits would be too, and the function returns True without
@@ -1035,16 +1036,13 @@ def _fit_segments(
     max_outer = int(prm[28])
     S = seg_lo.shape[0]
     nc = np.full(n, -1, np.int64)
-    idx = np.empty(cur.shape[0], np.int64)
-    dmin = np.empty(cur.shape[0])
-    _nearest_all(x, z, n, cur, idx, dmin)
     counts = np.zeros(S, np.int64)
     hidden = np.empty(n, np.bool_)
     _behind(x, z, n, cur, prm[26], hidden)
     for s in range(S):
         lo = seg_lo[s]
         hi = seg_hi[s]
-        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, idx, seg_lo, seg_hi, s, prm, gsl, gsh)
+        i0, i1, g_lo, g_hi = _segment_bounds(n, cur, near, seg_lo, seg_hi, s, prm, gsl, gsh)
         anc = seg_anchor[s]
         c = 0
         for i in range(i0, i1):
@@ -1420,6 +1418,8 @@ def _correct_kernel(
     allow_apex = _hyp(init[p4, 0] - init[p2, 0], init[p4, 1] - init[p2, 1]) < prm[25]
     gsl = np.full(S, prm[2])
     gsh = np.full(S, prm[2])
+    near = np.empty(K, np.int64)  # the point nearest to each corner of cur, per round
+    near_d = np.empty(K)
     # First round: inner segments start with guard_frac of their length (capped), so that a
     # short bead is first fitted on its middle, away from both toe fillets.
     for s in range(S):
@@ -1431,15 +1431,17 @@ def _correct_kernel(
             gsl[s] = g0
             gsh[s] = g0
     for it in range(1, max_iter + 1):
+        _nearest_all(x, z, n, cur, near, near_d)
         if 2 <= it <= 3:
             # Guard bands follow the toe fillets (measured on the previous round's fits) for two
             # rounds, then stay, so that the final fit and the reported guards agree.
-            _adapt_guards(x, z, n, cur, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh)
+            _adapt_guards(x, z, n, cur, near, seg_lo, seg_hi, models, rms, bead, prm, gsl, gsh)
         same = _fit_segments(
             x,
             z,
             n,
             cur,
+            near,
             seg_lo,
             seg_hi,
             seg_curve,
@@ -1490,11 +1492,13 @@ def _correct_kernel(
                 cur[:, :] = hist_cur[m]
                 for i in range(n):
                     cand[i] = -2
+                _nearest_all(x, z, n, cur, near, near_d)
                 _fit_segments(
                     x,
                     z,
                     n,
                     cur,
+                    near,
                     seg_lo,
                     seg_hi,
                     seg_curve,
