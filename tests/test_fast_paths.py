@@ -49,13 +49,16 @@ def _profiles(m: int, n: int, seed: int) -> np.ndarray:
         if i % 7 == 1:
             p[: m // 3] = np.nan
         out[i] = p
+    out[0, 3 * m // 8 : m // 2] = np.nan  # a gap between a +inf and a -inf bin
+    out[0, 3 * m // 8 - 1, 1] = np.inf
+    out[0, m // 2, 1] = -np.inf
     out[-1] = np.nan  # no valid point at all
     out[-2, : m - 20] = np.nan  # too few bins
     return out
 
 
 @pytest.mark.parametrize("m", [128, 640, 1000, 1024, 1280, 2048, 20000])
-def test_compiled_encoding_is_bit_identical_to_numpy(m):
+def test_compiled_encoding_equals_numpy(m):
     cfg = EncodingConfig()
     for p in _profiles(m, 25, seed=m):
         x, frames = encode(p, cfg)

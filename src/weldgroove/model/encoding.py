@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from ..correct import _select
+
 CHANNELS = ("x", "z", "valid")
 """Names of the input channels, in order."""
 
@@ -287,16 +289,33 @@ def _pairwise_sum(a, lo, hi):
 
 @njit(cache=True, nogil=True)
 def _median(v, n):
-    """Median of ``v[:n]`` (n > 0): the mean of its order statistics (n - 1) // 2 and n // 2."""
+    """Median of ``v[:n]`` (n > 0, no NaN), reordering ``v``: the mean of its order statistics
+    (n - 1) // 2 and n // 2."""
     k = (n - 1) // 2
-    part = np.partition(v[:n], k)
-    lo = part[k]
+    lo = _select(v, k, n)
     hi = lo
     if n % 2 == 0:
-        hi = part[k + 1]
+        hi = v[k + 1]
         for j in range(k + 2, n):
-            hi = min(hi, part[j])
+            hi = min(hi, v[j])
     return 0.5 * (lo + hi)
+
+
+@njit(cache=True, nogil=True)
+def _interp_gap(k, j, xp, fp, n):
+    """``np.interp(k, xp[:n], fp[:n])`` for an empty bin k after filled bin ``xp[j]`` (j = −1:
+    none), with numpy's formula and its fallbacks for non-finite values."""
+    if j < 0:
+        return fp[0]
+    if j >= n - 1:
+        return fp[n - 1]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    res = slope * (k - xp[j]) + fp[j]
+    if math.isnan(res):
+        res = slope * (k - xp[j + 1]) + fp[j + 1]
+        if math.isnan(res) and fp[j] == fp[j + 1]:
+            res = fp[j]
+    return res
 
 
 @njit(cache=True, nogil=True)
@@ -305,7 +324,8 @@ def _encode_rows(p, starts, cols_per_bin, inv_scale, min_valid_bins, x, centre, 
 
     The same arithmetic as the vectorised numpy code, in the same order: bin sums as
     ``np.add.reduceat`` forms them (first element plus the pairwise sum of the rest, invalid points
-    as zeros), gaps filled by ``np.interp`` — so the result is bit-identical to it.
+    as zeros), gaps filled as ``np.interp`` fills them (:func:`_interp_gap`) — so the result is
+    the same as numpy's (up to the sign of a zero median, which no value depends on).
     """
     n, m = p.shape[0], p.shape[1]
     length = starts.shape[0]
@@ -315,7 +335,6 @@ def _encode_rows(p, starts, cols_per_bin, inv_scale, min_valid_bins, x, centre, 
     rel = np.empty((2, m))
     means = np.empty((2, length))
     count = np.empty(length)
-    grid = np.arange(length).astype(np.float64)
     known = np.empty(length)
     kv = np.empty(length)
     for i in range(n):
@@ -363,12 +382,13 @@ def _encode_rows(p, starts, cols_per_bin, inv_scale, min_valid_bins, x, centre, 
             if n_has < length:
                 for q in range(n_has):
                     kv[q] = means[ch, int(known[q])]
-                filled = np.interp(grid, known[:n_has], kv[:n_has])
-                for k in range(length):
-                    x[i, ch, k] = filled[k] * inv_scale
-            else:
-                for k in range(length):
+            j = -1  # the last filled bin before k
+            for k in range(length):
+                if count[k] > 0:
+                    j += 1
                     x[i, ch, k] = means[ch, k] * inv_scale
+                else:
+                    x[i, ch, k] = _interp_gap(k, j, known, kv, n_has) * inv_scale
         for k in range(length):
             x[i, 2, k] = count[k] / cols_per_bin[k]
         centre[i, 0] = cx
