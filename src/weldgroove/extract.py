@@ -262,21 +262,27 @@ def _bead_sagitta(corr: CorrectionResult, groove: GrooveType) -> float | None:
     if corr.models is None or corr.apex:
         return None
     b = groove.segment_names.index("bead")
-    mod = corr.models[b]
-    if mod[0] != 1.0:
+    kind, _, _, radius, _ = corr.models[b].tolist()
+    if kind != 1.0:
         return None
-    p2, p3, p4 = corr.points[groove.inner[0]], corr.points[2], corr.points[groove.inner[1]]
-    chord = p4 - p2
-    w = float(np.hypot(*chord))
-    r = float(mod[3])
+    rows = corr.points.tolist()  # Python floats: the same arithmetic as on numpy scalars
+    (p2x, p2z), (p3x, p3z), (p4x, p4z) = rows[groove.inner[0]], rows[2], rows[groove.inner[1]]
+    cx, cz = p4x - p2x, p4z - p2z
+    w = float(np.hypot(cx, cz))
+    r = radius
     if w == 0.0:
         return None
     e = r if r <= w / 2 else r - math.sqrt(r * r - w * w / 4)
-    normal = np.array([-chord[1], chord[0]]) / w
-    if normal[1] < 0:
-        normal = -normal  # pointing away from the sensor (+z)
-    deeper = float((p3 - 0.5 * (p2 + p4)) @ normal) > 0
-    return -e if deeper else e
+    nx, nz = -cz / w, cx / w
+    if nz < 0:
+        nx, nz = -nx, -nz  # pointing away from the sensor (+z)
+    dx, dz = p3x - 0.5 * (p2x + p4x), p3z - 0.5 * (p2z + p4z)
+    dot = dx * nx + dz * nz
+    if not abs(dot) > 1e-12 * (abs(dx * nx) + abs(dz * nz)):
+        # Within rounding of zero (or not finite): take the sign numpy's dot product gives (BLAS
+        # may fuse the multiply-add), as the numpy form of this test always did.
+        dot = float(np.array([dx, dz]) @ np.array([nx, nz]))
+    return -e if dot > 0 else e
 
 
 def decide_status(
