@@ -1,12 +1,14 @@
-"""Speed of corner correction and of the whole ``fx(profile)``, batch 1, one thread.
+"""Speed of the input encoding, the network, corner correction and the whole ``fx(profile)``, batch 1,
+one thread.
 
     python benchmarks/bench_extract.py                 # constructed T-joint grooves
-    python benchmarks/bench_extract.py --data data/tjoint-test.h5 --model tjoint-v1 --json
+    python benchmarks/bench_extract.py --data data/v0/tjoint-test.h5 --model tjoint-v1 --json
 
 Targets (issue 4): correction median ≤ 0.2 ms and p99 ≤ 1 ms per profile; whole ``fx(profile)``
 median ≤ 0.25 ms. The correction starts from the ground truth perturbed by ±1 mm (a CNN-like
 start). ``fx`` uses the shipped model when it loads, otherwise a stand-in estimator that returns the
-perturbed truth (reported as ``estimator``), so the figure then excludes the network.
+perturbed truth (reported as ``estimator``), so the figure then excludes the network (and the
+encoding and network timings are left out).
 """
 
 from __future__ import annotations
@@ -135,6 +137,26 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"note: model {args.model!r} not loaded ({exc}); fx uses the stand-in", file=sys.stderr
         )
+    stages: dict[str, dict[str, float]] = {}
+    if not isinstance(model, _Lookup):
+        from weldgroove.model.encoding import encode
+
+        for name, fn in (
+            ("encode_batch1", lambda p: encode(p[None], model.encoding)),
+            ("cnn_batch1", lambda p: model.predict(p[None])),  # encode + network + decode
+        ):
+            t_s: list[float] = []
+            c_s: list[float] = []
+            for p in profiles[:50]:
+                fn(p)
+            for _ in range(args.repeat):
+                for p in profiles:
+                    c0 = time.thread_time()
+                    t0 = time.perf_counter()
+                    fn(p)
+                    t_s.append(time.perf_counter() - t0)
+                    c_s.append(time.thread_time() - c0)
+            stages[name] = _stats(t_s, c_s)
     fx = FeatureExtractor(model=model)
     for p in profiles[:50]:
         fx(p)
@@ -163,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         "n_profiles": len(profiles),
         "repeat": args.repeat,
         "correction": {**_stats(t_corr, c_corr), "rejected": int(n_rej)},
+        **stages,
         "fx_batch1": _stats(t_fx, c_fx),
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpu_count": os.cpu_count(),
@@ -176,6 +199,11 @@ def main(argv: list[str] | None = None) -> int:
     else:
         c, f = out["correction"], out["fx_batch1"]
         print(f"profiles: {source}, n = {len(profiles)} x {args.repeat}")
+        for name, st in stages.items():
+            print(
+                f"{name:<15}median {st['median_ms']:.3f} ms  p99 {st['p99_ms']:.3f} ms  "
+                f"(cpu median {st['cpu_median_ms']:.3f} ms)"
+            )
         print(
             f"correction     median {c['median_ms']:.3f} ms  p99 {c['p99_ms']:.3f} ms  "
             f"(target 0.2 / 1.0; ratio {c['median_ms'] / 0.2:.2f} / {c['p99_ms'] / 1.0:.2f})"
