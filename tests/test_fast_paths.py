@@ -82,7 +82,7 @@ def test_compiled_encoding_of_a_few_profiles_matches_the_vectorised_batch():
         np.testing.assert_array_equal(few[:, 2], batch[rows, 2])
 
 
-def test_compiled_encoding_takes_float32_and_strided_profiles():
+def test_compiled_encoding_takes_float32_strided_and_read_only_profiles():
     p = _profiles(1024, 4, seed=5)
     x64, f64 = encode(p)
     x32, f32 = encode(p.astype(np.float32))
@@ -93,6 +93,9 @@ def test_compiled_encoding_takes_float32_and_strided_profiles():
     xs, fs = encode(wide)
     np.testing.assert_array_equal(xs, x64)
     np.testing.assert_array_equal(fs.centre, f64.centre)
+    ro = p.copy()
+    ro.flags.writeable = False
+    np.testing.assert_array_equal(encode(ro)[0], x64)
 
 
 def test_smooth_share_is_the_same_for_any_memory_layout():

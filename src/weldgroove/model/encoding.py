@@ -177,8 +177,11 @@ def encode(
         x = np.empty((n, 3, length), dtype=np.float32)
         centre = np.empty((n, 2))
         ok = np.empty(n, dtype=np.bool_)
+        q = np.ascontiguousarray(p, dtype=np.float64)
+        if not q.flags.writeable:
+            q = q.copy()  # one compiled signature: C-contiguous, writeable float64
         _encode_rows(
-            np.ascontiguousarray(p, dtype=np.float64),
+            q,
             starts,
             cols_per_bin,
             1.0 / config.scale_mm,

@@ -105,7 +105,8 @@ class OnnxGrooveModel:
         intra_op_threads : int
             onnxruntime intra-op threads (1: predictable latency, no thread pool hand-offs).
         warmup : int
-            Batch-1 runs made before returning (the first runs of a session are slow).
+            Batch-1 runs made before returning (the first runs of a session are slow); with any,
+            the compiled encoding is loaded too.
 
         Raises
         ------
@@ -186,6 +187,8 @@ class OnnxGrooveModel:
         x = np.zeros((1, enc.in_channels, enc.length), dtype=np.float32)
         for _ in range(warmup):
             model.run_encoded(x)
+        if warmup:
+            encode(np.zeros((enc.length, 2)), enc)  # compile (or load) the batch-1 encoding kernel
         return model
 
     def run_encoded(self, x: np.ndarray) -> np.ndarray:
