@@ -35,8 +35,6 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from ..correct import _select
-
 CHANNELS = ("x", "z", "valid")
 """Names of the input channels, in order."""
 
@@ -288,6 +286,42 @@ def _pairwise_sum(a, lo, hi):
     n2 = n // 2
     n2 -= n2 % 8
     return _pairwise_sum(a, lo, lo + n2) + _pairwise_sum(a, lo + n2, hi)
+
+
+@njit(cache=True, nogil=True)
+def _select(a, k, n):
+    """The k-th smallest of ``a[:n]`` (no NaN), reordering ``a`` in place: quickselect with
+    Hoare's partition around a median of three. (Kept here rather than shared with the correction
+    kernel: numba's on-disk cache does not notice changes to functions in other modules.)"""
+    lo = 0
+    hi = n - 1
+    while hi > lo:
+        mid = (lo + hi) >> 1
+        if a[mid] < a[lo]:
+            a[lo], a[mid] = a[mid], a[lo]
+        if a[hi] < a[mid]:
+            a[hi], a[mid] = a[mid], a[hi]
+            if a[mid] < a[lo]:
+                a[lo], a[mid] = a[mid], a[lo]
+        pivot = a[mid]
+        i = lo
+        j = hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while pivot < a[j]:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return a[k]
 
 
 @njit(cache=True, nogil=True)
