@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 from weldgroove.correct import smooth_share
 from weldgroove.model.encoding import SMALL_BATCH, EncodingConfig, _bin_layout, encode
@@ -111,3 +112,64 @@ def test_smooth_share_is_the_same_for_any_memory_layout():
     assert smooth_share(p[-1]) == 1.0  # no valid point
     with pytest.raises(ValueError, match="shape"):
         smooth_share(np.zeros(10))
+
+
+def test_nearest_point_search_is_the_first_of_the_nearest():
+    from weldgroove.correct import _nearest
+
+    rng = np.random.default_rng(2)
+    for n in (1, 2, 3, 4, 5, 7, 8, 9, 64, 641):
+        x = np.round(rng.uniform(-3, 3, n))  # many equal distances
+        z = np.round(rng.uniform(-3, 3, n))
+        if n > 5:
+            x[rng.integers(0, n, 3)] = np.nan
+        for px, pz in ((0.0, 0.0), (0.5, -1.0), (100.0, 7.0), (np.nan, 0.0)):
+            d = (x - px) ** 2 + (z - pz) ** 2
+            finite = np.isfinite(d)
+            want = int(np.flatnonzero(finite)[np.argmin(d[finite])]) if finite.any() else -1
+            i, dist = _nearest(x, z, n, px, pz)
+            assert i == want
+            if want >= 0:
+                assert dist == np.sqrt(d[want])
+            else:
+                assert dist == np.inf
+
+
+@njit
+def _numba_median(r, n):
+    return np.median(r[:n])
+
+
+@njit
+def _numba_kth(r, n, k):
+    return np.partition(r[:n].copy(), k)[k]
+
+
+def test_order_statistics_match_numpy():
+    # The kernel's copy-free order statistics against the expressions they replace (numba's
+    # np.median and np.partition, which differ from numpy's only with NaNs) and numpy's.
+    from weldgroove.correct import _kth_smallest, _median
+
+    rng = np.random.default_rng(4)
+    for n in (1, 2, 3, 4, 5, 10, 11, 60, 301, 600):
+        nan = rng.random(n)
+        nan[n // 2] = np.nan
+        for r in (
+            np.abs(rng.normal(0, 0.05, n)),
+            np.sort(rng.random(n)),
+            np.round(rng.random(n), 1),  # ties
+            np.zeros(n),
+            nan,
+        ):
+            r = np.concatenate([r, [5.0, -5.0]])  # entries beyond n are ignored
+            before = r.copy()
+            m = _median(r, n)
+            assert m == _numba_median(r, n) or (np.isnan(m) and np.isnan(_numba_median(r, n)))
+            if not np.isnan(r[:n]).any():
+                assert m == np.median(r[:n])
+            for k in {0, n // 2, max(int(0.6 * n) - 1, 0), n - 1}:
+                v = _kth_smallest(r, n, k)
+                assert v == _numba_kth(r, n, k) or (np.isnan(v) and np.isnan(_numba_kth(r, n, k)))
+                if not np.isnan(r[:n]).any():
+                    assert v == np.partition(r[:n], k)[k]
+            np.testing.assert_array_equal(r, before)  # left as it was
