@@ -7,7 +7,7 @@ import pytest
 from numba import njit
 
 from weldgroove.correct import smooth_share
-from weldgroove.model.encoding import SMALL_BATCH, EncodingConfig, _bin_layout, encode
+from weldgroove.model.encoding import EncodingConfig, _bin_layout, encode
 
 
 def _reference(p: np.ndarray, config: EncodingConfig) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -69,18 +69,14 @@ def test_compiled_encoding_equals_numpy(m):
         np.testing.assert_array_equal(frames.centre[0], ref_c)
 
 
-def test_compiled_encoding_of_a_few_profiles_matches_the_vectorised_batch():
-    profiles = _profiles(640, 3 * SMALL_BATCH, seed=3)
-    batch, fb = encode(profiles)  # the vectorised numpy path
-    for start in range(0, len(profiles), SMALL_BATCH):
-        few, ff = encode(profiles[start : start + SMALL_BATCH])  # the compiled path
-        rows = slice(start, start + SMALL_BATCH)
-        np.testing.assert_array_equal(ff.ok, fb.ok[rows])
-        np.testing.assert_array_equal(ff.centre, fb.centre[rows])
-        # Gaps are filled by np.interp here and by the vectorised formula there: the same up to
-        # float32 rounding; bins without gaps are the same bit for bit.
-        np.testing.assert_allclose(few, batch[rows], atol=1e-6, rtol=0)
-        np.testing.assert_array_equal(few[:, 2], batch[rows, 2])
+def test_a_batch_encodes_as_its_profiles_one_by_one():
+    profiles = _profiles(640, 12, seed=3)
+    batch, fb = encode(profiles)
+    for i, p in enumerate(profiles):
+        one, f1 = encode(p)
+        np.testing.assert_array_equal(one[0], batch[i])
+        np.testing.assert_array_equal(f1.centre[0], fb.centre[i])
+        assert f1.ok[0] == fb.ok[i]
 
 
 def test_compiled_encoding_takes_float32_strided_and_read_only_profiles():

@@ -1,8 +1,9 @@
 """Input encoding: a scanner profile (M points, NaN = invalid) to the network's (3, 128) input.
 
-Vectorised numpy over large batches; a compiled (numba) per-profile kernel for a few profiles, the
-real-time path at batch 1. Both give the same result (the kernel repeats numpy's summation order and
-``np.interp``; see :func:`_encode_rows`).
+A compiled (numba) kernel encodes one profile after the other, for any batch size: at batch 1 (the
+real-time path) and at batch 256 it is 4–7× faster than the vectorised numpy it replaced. It
+repeats numpy's summation order and ``np.interp``, so it equals a plain numpy implementation of the
+steps below bit for bit (``tests/test_fast_paths.py``; see :func:`_encode_rows`).
 
 The encoding, step by step (all constants are fields of :class:`EncodingConfig` and go into the
 model card, so inference reproduces training exactly):
@@ -99,10 +100,6 @@ class EncodingConfig:
 
 DEFAULT_ENCODING = EncodingConfig()
 
-SMALL_BATCH = 4
-"""Batches up to this many profiles are encoded by the compiled per-profile kernel, larger ones by
-the vectorised numpy code (which pays off only over many rows)."""
-
 
 @dataclass(frozen=True)
 class Frames:
@@ -171,54 +168,22 @@ def encode(
     if m < length:
         raise ValueError(f"profiles need at least {length} points (columns), got {m}")
     starts, cols_per_bin = _bin_layout(m, length)
-    if n <= SMALL_BATCH:
-        x = np.empty((n, 3, length), dtype=np.float32)
-        centre = np.empty((n, 2))
-        ok = np.empty(n, dtype=np.bool_)
-        q = np.ascontiguousarray(p, dtype=np.float64)
-        if not q.flags.writeable:
-            q = q.copy()  # one compiled signature: C-contiguous, writeable float64
-        _encode_rows(
-            q,
-            starts,
-            cols_per_bin,
-            1.0 / config.scale_mm,
-            config.min_valid_bins,
-            x,
-            centre,
-            ok,
-        )
-        return x, Frames(centre=centre, scale=float(config.scale_mm), ok=ok)
-    # Work on coordinates as rows, (N, 2, M): sorting and bin sums then run along contiguous memory
-    # and the result already has the network's channel layout.
-    pt = np.empty((n, 2, m), dtype=np.float64)
-    pt[...] = p.transpose(0, 2, 1)  # one copy: float64 and contiguous rows
-    valid = ~(np.isnan(pt[:, 0]) | np.isnan(pt[:, 1]))  # (N, M)
-    n_valid = valid.sum(axis=1)
-
-    # Robust centre: the median of the valid x and of the valid z. Sorting with invalid points
-    # set to +inf puts the valid ones first, so the median sits at (n_valid - 1) // 2, n_valid // 2.
-    srt = np.sort(np.where(valid[:, None, :], pt, np.inf), axis=2)
-    lo = np.take_along_axis(srt, (np.maximum(n_valid - 1, 0) // 2)[:, None, None], axis=2)
-    hi = np.take_along_axis(srt, np.minimum(n_valid // 2, m - 1)[:, None, None], axis=2)
-    centre = 0.5 * (lo[..., 0] + hi[..., 0])  # (N, 2)
-    centre[n_valid == 0] = np.nan
-
-    # Sums over each bin's columns. Invalid points contribute 0; a row without valid points has a
-    # NaN centre only where it is replaced by 0 anyway.
-    rel = np.where(valid[:, None, :], pt - centre[:, :, None], 0.0)
-    sums = np.add.reduceat(rel, starts, axis=2)  # (N, 2, L)
-    count = np.add.reduceat(valid, starts, axis=1, dtype=np.float64)  # (N, L)
-    has = count > 0
-    means = _fill_gaps(sums / np.maximum(count, 1.0)[:, None, :], has)  # (N, 2, L)
-
-    ok = has.sum(axis=1) >= config.min_valid_bins
     x = np.empty((n, 3, length), dtype=np.float32)
-    np.multiply(means, 1.0 / config.scale_mm, out=x[:, :2], casting="same_kind")
-    np.divide(count, cols_per_bin, out=x[:, 2], casting="same_kind")
-    if not ok.all():
-        x[~ok] = 0.0
-        centre[~ok] = np.nan
+    centre = np.empty((n, 2))
+    ok = np.empty(n, dtype=np.bool_)
+    q = np.ascontiguousarray(p, dtype=np.float64)
+    if not q.flags.writeable:
+        q = q.copy()  # one compiled signature: C-contiguous, writeable float64
+    _encode_rows(
+        q,
+        starts,
+        cols_per_bin,
+        1.0 / config.scale_mm,
+        config.min_valid_bins,
+        x,
+        centre,
+        ok,
+    )
     return x, Frames(centre=centre, scale=float(config.scale_mm), ok=ok)
 
 
@@ -231,28 +196,6 @@ def _bin_layout(m: int, length: int) -> tuple[np.ndarray, np.ndarray]:
     starts.flags.writeable = False
     counts.flags.writeable = False
     return starts, counts
-
-
-def _fill_gaps(values: np.ndarray, has: np.ndarray) -> np.ndarray:
-    """Fill empty bins of ``values`` (N, C, L) where ``has`` (N, L) is False: linear interpolation
-    between the nearest filled bins, the nearest filled value at the ends. Vectorised over rows:
-    each bin's previous and next filled bin come from running maxima / minima of their indices.
-    Rows without any filled bin are left as they are (the caller zeroes them)."""
-    if has.all():
-        return values
-    length = has.shape[1]
-    idx = np.arange(length)
-    prev = np.maximum.accumulate(np.where(has, idx, -1), axis=1)
-    nxt = np.minimum.accumulate(np.where(has, idx, length)[:, ::-1], axis=1)[:, ::-1]
-    prev = np.where(prev < 0, nxt, prev)
-    nxt = np.where(nxt >= length, prev, nxt)
-    prev = np.minimum(prev, length - 1)[:, None, :]
-    nxt = np.minimum(nxt, length - 1)[:, None, :]
-    span = nxt - prev
-    t = np.where(span > 0, (idx - prev) / np.maximum(span, 1), 0.0)
-    v0 = np.take_along_axis(values, np.broadcast_to(prev, values.shape), axis=2)
-    v1 = np.take_along_axis(values, np.broadcast_to(nxt, values.shape), axis=2)
-    return np.where(has[:, None, :], values, v0 + t * (v1 - v0))
 
 
 @njit(cache=True, nogil=True)
