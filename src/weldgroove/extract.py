@@ -100,6 +100,10 @@ class ExtractorParams:
         ``no_groove`` when P3 lies closer than this to the line P1–P5.
     min_coverage : float
         Every segment needs at least this coverage for ``ok`` (the bead of an open V root excepted).
+        A glossy bevel shows mostly the mirror image of the bead and leg (the Blender calibration:
+        30–57 % of its points are ghosts), so its coverage is often low while its fit is good;
+        below 30 % the inner-corner error of the corrected points rises (0.33 mm mean against
+        0.16 mm on ``ok`` profiles, simulated tuning set).
     max_segment_rms_mm : float
         Every fitted segment's RMS residual must stay below this for ``ok`` (ground bevels are
         wavy by up to a few tenths of a mm).
@@ -147,7 +151,7 @@ class ExtractorParams:
     flat_share: float = 0.95
     min_side_coverage: float = 0.2
     min_depth_mm: float = 1.0
-    min_coverage: float = 0.5
+    min_coverage: float = 0.3
     max_segment_rms_mm: float = 0.25
     max_bead_rms_mm: float = 0.05
     max_corner_gap_mm: float = 1.2

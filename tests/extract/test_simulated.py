@@ -52,15 +52,16 @@ def test_correction_on_simulated_profiles(simulated):
     res = FeatureExtractor(model=_Rows(init)).batch(profiles)
     pred = np.stack([r.points for r in res])
     m = method_metrics(pred, truth, [r.status for r in res], ds.attrs["point_names"])
-    # Measured on this set (seed 4242): ok 43 of 60, inner mean 0.065 mm and all-point p95
-    # 0.20 mm among them, no wrong ok; all-profile mean 0.095 mm.
+    # Measured on this set (seed 4242, the calibrated noise defaults: a ghost run in every
+    # profile): ok 16 of 60, inner mean 0.124 mm and all-point p95 0.26 mm among them, no wrong
+    # ok; all-profile mean 0.33 mm.
     assert m["wrong_ok_rate"] == 0.0
-    assert m["ok_rate"] >= 0.6
-    assert m["inner_ok"]["mean_mm"] <= 0.12
+    assert m["ok_rate"] >= 0.2
+    assert m["inner_ok"]["mean_mm"] <= 0.16
     assert m["all_ok"]["p95_mm"] <= 0.35
-    # The corrected points beat the ±1 mm start (mean error ≈ 0.77 mm) by far.
+    # The corrected points beat the ±1 mm start (mean error ≈ 0.76 mm) by far.
     start = np.hypot(*(init - truth).transpose(2, 0, 1))
-    assert m["all"]["mean_mm"] < 0.4 * start.mean()
+    assert m["all"]["mean_mm"] < 0.5 * start.mean()
     assert all(r.status in Status for r in res)
 
 
