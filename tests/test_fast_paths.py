@@ -169,3 +169,71 @@ def test_order_statistics_match_numpy():
                 if not np.isnan(r[:n]).any():
                     assert v == np.partition(r[:n], k)[k]
             np.testing.assert_array_equal(r, before)  # left as it was
+
+
+def _same(u, v) -> bool:
+    """Equal values, NaN equal to NaN: arrays, floats and the dicts and tuples that hold them."""
+    if isinstance(u, np.ndarray):
+        return np.array_equal(u, v, equal_nan=u.dtype.kind == "f")
+    if isinstance(u, dict):
+        return u.keys() == v.keys() and all(_same(u[k], v[k]) for k in u)
+    if isinstance(u, tuple):
+        return len(u) == len(v) and all(_same(a, b) for a, b in zip(u, v, strict=True))
+    if isinstance(u, float):
+        return u == v or (np.isnan(u) and np.isnan(v))
+    return u == v
+
+
+def _same_result(a, b) -> bool:
+    """Every field of two CorrectionResults equal."""
+    import dataclasses
+
+    return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+
+
+def test_wider_retry_equals_a_fresh_correction():
+    # The retry judged from the first run's path against a full rerun with the wider max_shift_mm,
+    # on starts off by 2–14 mm at one corner (rejected or not, with and without a runaway corner).
+    import importlib.util
+    from dataclasses import replace
+    from pathlib import Path
+
+    from weldgroove.correct import (
+        CorrectionParams,
+        _correct,
+        correct_corners,
+        correct_corners_retry,
+    )
+
+    path = Path(__file__).parent / "extract" / "conftest.py"
+    spec = importlib.util.spec_from_file_location("_grooves_for_retry", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rng = np.random.default_rng(11)
+    params = CorrectionParams()
+    wide = replace(params, max_shift_mm=8.0)
+    paths = {"none": 0, "judged": 0, "rerun": 0}
+    for i in range(120):
+        if i % 3:
+            g = mod.tjoint_groove(
+                psi=rng.uniform(90, 130), phi_g=rng.uniform(35, 60), w_r=rng.uniform(3, 10)
+            )
+            name = "tjoint"
+        else:
+            g = mod.vgroove_groove()
+            name = "vgroove"
+        p = g.profile.copy()
+        p[:, 1] += rng.normal(0, 0.02, len(p))
+        init = g.truth + rng.normal(0, 0.3, g.truth.shape)
+        k = rng.integers(len(init))
+        init[k] += rng.uniform(2, 14) * np.array([np.cos(a := rng.uniform(0, 6.3)), np.sin(a)])
+        corr, corr2 = correct_corners_retry(p, init, name, params, wide.max_shift_mm)
+        assert _same_result(corr, correct_corners(p, init, name, params))
+        if corr2 is None:
+            assert not (corr.rejected and corr.reason.startswith("a corner moved"))
+            paths["none"] += 1
+            continue
+        assert _same_result(corr2, correct_corners(p, init, name, wide))
+        out = _correct(p, init, name, params)[1]
+        paths["rerun" if out is None or out[18] else "judged"] += 1
+    assert min(paths.values()) > 0, paths

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -1406,6 +1406,7 @@ def _correct_kernel(
     apex = False
     it = 0
     delta = np.inf
+    far = False
     lock = np.full(S, -1, np.int64)
     cand = np.full(n, -2, np.int64)
     hist_hash = np.zeros(max_iter + 1, np.int64)
@@ -1592,7 +1593,6 @@ def _correct_kernel(
             converged = True
             break
         # A corner that has run off is not coming back: stop early, the guard rejects it.
-        far = False
         for k in range(K):
             if _hyp(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > 3.0 * max_shift:
                 far = True
@@ -1600,30 +1600,33 @@ def _correct_kernel(
             break
 
     # ---- guard ----
-    reason = 0
+    # ``rest``: the verdict without the max_shift_mm check, which is applied last from the
+    # largest shift ``moved``; so a wider max_shift_mm can be judged without a rerun (the
+    # trajectory does not depend on it unless a corner ran off: ``far``).
+    rest = 0
     n_corr = 0
     for k in range(K):
         if corrected[k]:
             n_corr += 1
         if not (math.isfinite(cur[k, 0]) and math.isfinite(cur[k, 1])):
-            reason = 5
-    if reason == 0 and n_corr == 0:
-        reason = 4
-    if reason == 0:
+            rest = 5
+    if rest == 0 and n_corr == 0:
+        rest = 4
+    moved = 0.0
+    if rest == 0:
         for k in range(K):
-            if _hyp(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]) > max_shift:
-                reason = 1
-                break
+            moved = max(moved, _hyp(cur[k, 0] - init[k, 0], cur[k, 1] - init[k, 1]))
     idx = np.empty(K, np.int64)
     dmin = np.empty(K)
     _nearest_all(x, z, n, cur, idx, dmin)
-    if reason == 0:
+    if rest == 0:
         for k in range(K):
             if dmin[k] > snap:
-                reason = 3
+                rest = 3
         for k in range(1, K):
-            if reason == 0 and idx[k] < idx[k - 1]:
-                reason = 2
+            if rest == 0 and idx[k] < idx[k - 1]:
+                rest = 2
+    reason = 1 if rest < 4 and moved > max_shift else rest
 
     # ---- segment labels, residual scale, noise flags, coverage ----
     labels = np.zeros(n, np.int64)
@@ -1751,6 +1754,9 @@ def _correct_kernel(
         apex,
         np.stack((gl, gh), axis=1),
         dmin,
+        far,
+        moved,
+        rest,
     )
 
 
@@ -1896,6 +1902,9 @@ def _correct_profile(
                 False,
                 np.zeros((seg_lo.shape[0], 2)),
                 np.full(init.shape[0], np.nan),
+                False,
+                0.0,
+                7,
             ),
         )
     out = _correct_kernel(
@@ -1944,6 +1953,9 @@ def _correct_profile(
             out[15],
             out[16],
             out[17],
+            out[18],
+            out[19],
+            out[20],
         ),
     )
 
@@ -2029,6 +2041,48 @@ def correct_corners(
     >>> bool(np.abs(res.points - truth).max() < 0.01)
     True
     """
+    return _correct(profile, initial, groove_type, params)[0]
+
+
+def correct_corners_retry(
+    profile: np.ndarray,
+    initial: np.ndarray,
+    groove_type: str | GrooveType,
+    params: CorrectionParams,
+    retry_shift_mm: float,
+) -> tuple[CorrectionResult, CorrectionResult | None]:
+    """:func:`correct_corners`, and when the guard rejects it for ``max_shift_mm``, again with
+    ``max_shift_mm = retry_shift_mm`` (> ``params.max_shift_mm``).
+
+    Returns
+    -------
+    tuple of CorrectionResult and (CorrectionResult or None)
+        The result under ``params``, and the wider one (None when the first was not rejected for
+        its shift). The wider correction follows the same path as the first unless a corner ran
+        off (beyond 3 · ``max_shift_mm``) or a V groove tried the open-root start too, so only then
+        is it rerun; otherwise only the guard is judged again: the same result as
+        ``correct_corners(profile, initial, groove_type, wide)``, where ``wide`` is ``params`` with
+        ``max_shift_mm=retry_shift_mm``.
+    """
+    corr, out = _correct(profile, initial, groove_type, params)
+    if not (corr.rejected and corr.reason == REASONS[1]):
+        return corr, None
+    wide = replace(params, max_shift_mm=retry_shift_mm)
+    if out is None or out[18]:
+        return corr, correct_corners(profile, initial, groove_type, wide)
+    reason = 1 if out[19] > retry_shift_mm else out[20]
+    groove = _groove(groove_type)
+    return corr, _result(corr.initial.copy(), groove, (*out[:14], reason, *out[15:]))
+
+
+def _correct(
+    profile: np.ndarray,
+    initial: np.ndarray,
+    groove_type: str | GrooveType,
+    params: CorrectionParams | None,
+) -> tuple[CorrectionResult, tuple | None]:
+    """:func:`correct_corners`, and the kernel's output behind it (None when no single run gave
+    the result: no run, or the open-root start was tried too)."""
     groove = _groove(groove_type)
     params = params or _DEFAULT
     p = np.asarray(profile, dtype=np.float64)
@@ -2041,7 +2095,7 @@ def correct_corners(
             f"{groove.name!r}, got {init.shape}"
         )
     if not np.isfinite(init).all():
-        return _empty_result(p, init, groove, 6)
+        return _empty_result(p, init, groove, 6), None
     t = _tables(groove)
     # One compiled signature only: C-contiguous, writeable float64 (a read-only or strided input
     # would otherwise trigger a fresh compilation of the kernel).
@@ -2049,7 +2103,7 @@ def correct_corners(
     init = np.array(init, dtype=np.float64, order="C")
     out = _run(pc, init, t, params, groove)
     if out is None:
-        return _empty_result(p, init, groove, 7)
+        return _empty_result(p, init, groove, 7), None
     p2, p4 = t.seg_lo[t.bead], t.seg_hi[t.bead]
     if groove.name == "vgroove" and (
         params.apex_mm <= float(np.hypot(*(init[p4] - init[p2]))) < params.open_root_mm
@@ -2059,8 +2113,9 @@ def correct_corners(
         alt[[p2, 2, p4]] = init[[p2, 2, p4]].mean(axis=0)
         out2 = _run(pc, alt, t, params, groove)
         if out2 is not None and _open_root_wins(out2, out, t.bead):
-            out = out2
-    return _result(p, init, groove, t, out)
+            return _result(init, groove, out2), None
+        return _result(init, groove, out), None
+    return _result(init, groove, out), out
 
 
 def _run(p, init, t, params, groove):
@@ -2095,7 +2150,7 @@ def _open_root_wins(apex, bead_out, bead: int) -> bool:
     return bool(apex[11] < 0.7 * bead_out[11])
 
 
-def _result(p, init, groove, t, out) -> CorrectionResult:
+def _result(init, groove, out) -> CorrectionResult:
     (
         last_move,
         pts,
@@ -2115,6 +2170,9 @@ def _result(p, init, groove, t, out) -> CorrectionResult:
         apex,
         guards,
         gaps,
+        _far,
+        _moved,
+        _rest,
     ) = out
     segs = groove.segment_names
     rejected = reason != 0

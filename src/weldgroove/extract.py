@@ -37,17 +37,17 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numba import njit
 
 from .correct import (
-    REASONS,
     CorrectionParams,
     CorrectionResult,
     correct_corners,
+    correct_corners_retry,
     smooth_share,
     warmup,
 )
@@ -625,19 +625,17 @@ class FeatureExtractor:
             )
             return res
         prm = self.params
-        corr = correct_corners(p, init, groove, prm.correction)
+        corr2 = None
+        if self.method == "cnn" and prm.retry_shift_mm > prm.correction.max_shift_mm:
+            # When the guard rejects the correction for max_shift_mm, the network was far off
+            # for some corner. A correction allowed to travel farther (retry_shift_mm) often
+            # finds the groove (measured: most of these converge to within 0.4 mm), but that is
+            # exactly the divergence the guard is for: such a result is never ok.
+            corr, corr2 = correct_corners_retry(p, init, groove, prm.correction, prm.retry_shift_mm)
+        else:
+            corr = correct_corners(p, init, groove, prm.correction)
         status, msg = decide_status(corr, groove, n_valid, prm, self.method)
-        if (
-            self.method == "cnn"
-            and corr.rejected
-            and corr.reason == REASONS[1]
-            and prm.retry_shift_mm > prm.correction.max_shift_mm
-        ):
-            # The network was far off for some corner. A correction allowed to travel farther
-            # often finds the groove (measured: most of these converge to within 0.4 mm), but
-            # that is exactly the divergence the guard is for: such a result is never ok.
-            wide = replace(prm.correction, max_shift_mm=prm.retry_shift_mm)
-            corr2 = correct_corners(p, init, groove, wide)
+        if corr2 is not None:
             status2, msg2 = decide_status(corr2, groove, n_valid, prm, self.method)
             if corr2.converged and status2 in (Status.OK, Status.LOW_CONFIDENCE):
                 k = int(np.argmax(corr2.shift_mm))
