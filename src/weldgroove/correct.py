@@ -427,28 +427,28 @@ def _tls(x, z, keep, n):
     return True, mx, mz, ux, uz, math.sqrt(lam / cnt), cnt
 
 
-@njit(cache=True)
-def _solve3(a, b):
-    """Solve the 3x3 system a·s = b by Cramer's rule; (ok, s)."""
-    det = (
-        a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
-        - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
-        + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
+@njit(cache=True, inline="always")
+def _det3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
+    """Determinant of the 3x3 matrix [[m00, m01, m02], [m10, m11, m12], [m20, m21, m22]]."""
+    return (
+        m00 * (m11 * m22 - m12 * m21)
+        - m01 * (m10 * m22 - m12 * m20)
+        + m02 * (m10 * m21 - m11 * m20)
     )
-    s = np.zeros(3)
-    scale = abs(a[0, 0]) + abs(a[1, 1]) + abs(a[2, 2])
+
+
+@njit(cache=True)
+def _solve3(a00, a01, a02, a11, a12, a22, b0, b1, b2):
+    """Solve the symmetric 3x3 system [[a00, a01, a02], [a01, a11, a12], [a02, a12, a22]]·s = b
+    by Cramer's rule, on scalars (no arrays to allocate); (ok, s0, s1, s2)."""
+    det = _det3(a00, a01, a02, a01, a11, a12, a02, a12, a22)
+    scale = abs(a00) + abs(a11) + abs(a22)
     if not (abs(det) > 1e-14 * scale * scale * scale) or not math.isfinite(det):
-        return False, s
-    for k in range(3):
-        m = a.copy()
-        for r in range(3):
-            m[r, k] = b[r]
-        s[k] = (
-            m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
-            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
-            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0])
-        ) / det
-    return True, s
+        return False, 0.0, 0.0, 0.0
+    s0 = _det3(b0, a01, a02, b1, a11, a12, b2, a12, a22) / det
+    s1 = _det3(a00, b0, a02, a01, b1, a12, a02, b2, a22) / det
+    s2 = _det3(a00, a01, b0, a01, a11, b1, a02, a12, b2) / det
+    return True, s0, s1, s2
 
 
 @njit(cache=True)
@@ -466,8 +466,8 @@ def _kasa(x, z, keep, n):
         return False, 0.0, 0.0, np.nan, cnt
     mx = sx / cnt
     mz = sz / cnt
-    a = np.zeros((3, 3))
-    b = np.zeros(3)
+    a00 = a01 = a02 = a11 = a12 = 0.0
+    b0 = b1 = b2 = 0.0
     ext = 0.0
     for i in range(n):
         if keep[i]:
@@ -475,26 +475,22 @@ def _kasa(x, z, keep, n):
             qz = z[i] - mz
             ext = max(ext, abs(qx), abs(qz))
             q2 = qx * qx + qz * qz
-            a[0, 0] += qx * qx
-            a[0, 1] += qx * qz
-            a[0, 2] += qx
-            a[1, 1] += qz * qz
-            a[1, 2] += qz
-            b[0] += qx * q2
-            b[1] += qz * q2
-            b[2] += q2
-    a[1, 0] = a[0, 1]
-    a[2, 0] = a[0, 2]
-    a[2, 1] = a[1, 2]
-    a[2, 2] = cnt
+            a00 += qx * qx
+            a01 += qx * qz
+            a02 += qx
+            a11 += qz * qz
+            a12 += qz
+            b0 += qx * q2
+            b1 += qz * q2
+            b2 += q2
     if ext <= 0.0:
         return False, 0.0, 0.0, np.nan, cnt
-    ok, s = _solve3(a, b)
+    ok, s0, s1, s2 = _solve3(a00, a01, a02, a11, a12, float(cnt), b0, b1, b2)
     if not ok:
         return False, 0.0, 0.0, np.nan, cnt
-    cx = 0.5 * s[0]
-    cz = 0.5 * s[1]
-    r2 = s[2] + cx * cx + cz * cz
+    cx = 0.5 * s0
+    cz = 0.5 * s1
+    r2 = s2 + cx * cx + cz * cz
     if not (r2 > 0.0) or not math.isfinite(r2):
         return False, 0.0, 0.0, np.nan, cnt
     return True, cx + mx, cz + mz, math.sqrt(r2), cnt
@@ -510,8 +506,8 @@ def _gauss_newton(x, z, keep, n, cx, cz, r):
     cz = 0.0
     cnt = 0
     for _ in range(8):
-        jtj = np.zeros((3, 3))
-        jtr = np.zeros(3)
+        a00 = a01 = a02 = a11 = a12 = 0.0
+        b0 = b1 = b2 = 0.0
         cnt = 0
         for i in range(n):
             if keep[i]:
@@ -524,27 +520,23 @@ def _gauss_newton(x, z, keep, n, cx, cz, r):
                 j0 = -dx / d
                 j1 = -dz / d
                 res = d - r
-                jtj[0, 0] += j0 * j0
-                jtj[0, 1] += j0 * j1
-                jtj[0, 2] -= j0
-                jtj[1, 1] += j1 * j1
-                jtj[1, 2] -= j1
-                jtr[0] -= j0 * res
-                jtr[1] -= j1 * res
-                jtr[2] += res
+                a00 += j0 * j0
+                a01 += j0 * j1
+                a02 -= j0
+                a11 += j1 * j1
+                a12 -= j1
+                b0 -= j0 * res
+                b1 -= j1 * res
+                b2 += res
         if cnt < 3:
             return False, 0.0, 0.0, np.nan, np.nan, cnt
-        jtj[2, 2] = cnt
-        jtj[1, 0] = jtj[0, 1]
-        jtj[2, 0] = jtj[0, 2]
-        jtj[2, 1] = jtj[1, 2]
-        ok, st = _solve3(jtj, jtr)
+        ok, s0, s1, s2 = _solve3(a00, a01, a02, a11, a12, float(cnt), b0, b1, b2)
         if not ok:
             break
-        cx += st[0]
-        cz += st[1]
-        r += st[2]
-        if max(abs(st[0]), abs(st[1]), abs(st[2])) < 1e-7:
+        cx += s0
+        cz += s1
+        r += s2
+        if max(abs(s0), abs(s1), abs(s2)) < 1e-7:
             break
     r = abs(r)
     if not (math.isfinite(r) and math.isfinite(cx) and math.isfinite(cz)):
