@@ -133,14 +133,23 @@ def figure_sections(
     w = 0.8 / max(len(methods), 1)
     fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(names) * max(len(methods), 1) * 0.6), 4))
     for i, m in enumerate(methods):
-        mean = [r[what]["mean_mm"] for r in tables[m]]
-        std = [r[what]["std_mm"] for r in tables[m]]
+        mean = np.array([r[what]["mean_mm"] for r in tables[m]], dtype=float)
+        std = np.array([r[what]["std_mm"] for r in tables[m]], dtype=float)
         color = _METHOD_STYLE.get(m, {}).get("color")
+        # Methods differ by orders of magnitude: a log axis, the lower bar stopping above zero.
+        yerr = np.stack([np.minimum(std, 0.9 * mean), std])
         ax.bar(
-            x + (i - (len(methods) - 1) / 2) * w, mean, w, yerr=std, capsize=3, label=m, color=color
+            x + (i - (len(methods) - 1) / 2) * w,
+            mean,
+            w,
+            yerr=yerr,
+            capsize=3,
+            label=m,
+            color=color,
         )
+    ax.set_yscale("log")
     ax.set_xticks(x, names)
-    ax.set_ylabel("error [mm]")
+    ax.set_ylabel("error [mm] (log scale)")
     ax.set_title(title)
     ax.grid(True, axis="y", lw=0.3)
     ax.legend(fontsize=8)
