@@ -154,3 +154,22 @@ def test_selection_first_and_last_differ_only_where_several_peaks(tscene):
     rf = np.linalg.norm(f.raw[both] - o, axis=1)
     rl = np.linalg.norm(last.raw[both] - o, axis=1)
     assert np.all(rf <= rl + 1e-9)
+
+
+def test_bead_glow_pushes_bead_points_away_from_the_sensor(tscene):
+    """With only the glow on, primaries on the bead move along their laser ray, away from the
+    sensor, by an exponential offset of the configured mean; other surfaces do not move."""
+    caster, T = tscene
+    base = dict(QUIET, ghosts=False, bounces=False)
+    out = render_profiles(
+        caster, SPEC, T, ReflectionConfig(bead_glow_mm=0.4, **base), np.random.default_rng(2)
+    )
+    bead = out.hits.surface == caster.scene.surface_names.index("bead")
+    prim = out.kind == 0
+    on, off = prim & bead, prim & ~bead
+    assert on.sum() > 50
+    shift = np.linalg.norm(out.raw[on] - out.ideal[on], axis=1)
+    assert 0.3 < shift.mean() < 0.5  # exponential, mean 0.4 mm
+    assert np.median(shift) < shift.mean()  # skewed like an exponential
+    assert np.all(out.raw[on][:, 1] >= out.ideal[on][:, 1] - 1e-9)  # farther (z grows away)
+    assert np.max(np.linalg.norm(out.raw[off] - out.ideal[off], axis=1)) < 1e-9

@@ -1,4 +1,4 @@
-# Lighter augmentation for training on the calibrated simulator defaults (ghost_gain 4, bead glow):
+# Lighter augmentation for training on the calibrated simulator (ghost_gain 4, reflection_ranges):
 # the simulated profiles already carry realistic reflections, so the synthetic noise transforms
 # are drawn about half as often as in the default "extensive regime" (AugmentConfig).
 # Use: weldgroove train ... --augment-config src/weldgroove/configs/augment/light.yaml
