@@ -1957,6 +1957,15 @@ def _correct_profile(
 # --------------------------------------------------------------------------------------------
 _DEFAULT = CorrectionParams()
 
+# Fields of the kernel's output tuple (the order :func:`_result` unpacks) read by index in Python
+# (inside the compiled code, numba needs literal indices).
+_OUT_MODELS = 4
+_OUT_RMS_ALL = 11
+_OUT_REASON = 14
+_OUT_RAN_OFF = 18  # a corner ran beyond 3 · max_shift_mm (the run stopped early)
+_OUT_MAX_SHIFT = 19  # the largest move of a corner from its initial estimate, mm
+_OUT_REASON_NO_SHIFT = 20  # the guard's verdict without the max_shift_mm check
+
 
 def _groove(groove_type: str | GrooveType) -> GrooveType:
     return groove_type if isinstance(groove_type, GrooveType) else get_groove(groove_type)
@@ -2060,11 +2069,13 @@ def correct_corners_retry(
     if not (corr.rejected and corr.reason == REASONS[1]):
         return corr, None
     wide = replace(params, max_shift_mm=retry_shift_mm)
-    if out is None or out[18]:
+    if out is None or out[_OUT_RAN_OFF]:
         return corr, correct_corners(profile, initial, groove_type, wide)
-    reason = 1 if out[19] > retry_shift_mm else out[20]
+    reason = 1 if out[_OUT_MAX_SHIFT] > retry_shift_mm else out[_OUT_REASON_NO_SHIFT]
     groove = _groove(groove_type)
-    return corr, _result(corr.initial.copy(), groove, (*out[:14], reason, *out[15:]))
+    return corr, _result(
+        corr.initial.copy(), groove, (*out[:_OUT_REASON], reason, *out[_OUT_REASON + 1 :])
+    )
 
 
 def _correct(
@@ -2132,14 +2143,14 @@ def _open_root_wins(apex, bead_out, bead: int) -> bool:
     """Take the open-root hypothesis over the bead one only when the bead hypothesis failed (was
     rejected, or found no bead to fit) or the open root explains the points clearly better (RMS
     below 70 %): a narrow bead is not to be mistaken for an open V."""
-    rej_a, rej_b = apex[14] != 0, bead_out[14] != 0
+    rej_a, rej_b = apex[_OUT_REASON] != 0, bead_out[_OUT_REASON] != 0
     if rej_a != rej_b:
         return bool(rej_b)
     if rej_a:
         return False
-    if bead_out[4][bead, 0] < 0.0:
+    if bead_out[_OUT_MODELS][bead, 0] < 0.0:
         return True
-    return bool(apex[11] < 0.7 * bead_out[11])
+    return bool(apex[_OUT_RMS_ALL] < 0.7 * bead_out[_OUT_RMS_ALL])
 
 
 def _result(init, groove, out) -> CorrectionResult:
