@@ -105,7 +105,9 @@ class CorrectionParams:
     guard_frac : float
         The guard band of an inner segment is at most this fraction of its corner-to-corner length,
         so that a narrow root bead keeps points; the first round starts with this fraction (the
-        middle of the bead, away from both toe fillets).
+        middle of the bead, away from both toe fillets). 0.15: the first round then also fits the
+        bevel's lower half, next to P2, where 0.3 left it a few points between mirror ghosts
+        (tuning sets: inner-corner mean 0.34 → 0.28 mm T-joint, 0.64 → 0.59 mm V-groove).
     outer_window_mm : float
         Outer segments (brace wall / plate surfaces, leg) are fitted within this distance of their
         corner only (the T-joint leg: of the stretch P4–P5), which keeps the fit local on long or
@@ -123,7 +125,10 @@ class CorrectionParams:
         ``"line"`` fits lines only.
     curve_f : float
         A circle replaces the line when the F statistic of its extra parameter,
-        (SSR_line − SSR_circle)·(n − 3)/SSR_circle, exceeds this ...
+        (SSR_line − SSR_circle)·(n − 3)/SSR_circle, exceeds this ... (2: Akaike's criterion,
+        the extra parameter must lower the SSR by more than twice the noise variance; a convex
+        root bead fitted as a line puts P2 up the bevel, and 10 lost 0.02–0.05 mm of inner-corner
+        accuracy on the tuning sets) ...
     curve_min_rms_mm : float
         ... and the line's RMS exceeds this (a straight segment stays a line).
     min_radius_mm, max_radius_mm : float
@@ -145,14 +150,14 @@ class CorrectionParams:
     max_iter: int = 10
     tol_mm: float = 1e-3
     guard_mm: float = 1.0
-    guard_frac: float = 0.3
+    guard_frac: float = 0.15
     outer_window_mm: float = 20.0
     outer_span_mm: float = 5.0
     min_segment_points: int = 5
     trim_k: float = 3.0
     trim_floor_mm: float = 0.06
     curve: str = "auto"
-    curve_f: float = 10.0
+    curve_f: float = 2.0
     curve_min_rms_mm: float = 0.012
     min_radius_mm: float = 1.0
     max_radius_mm: float = 1.0e4
@@ -958,13 +963,14 @@ def _behind(x, z, n, cur, tol, out):
 
     A point between P1 and PK in x that lies more than ``tol`` farther from the sensor (larger z)
     than the polyline at its x, and more than ``tol`` from it, cannot be a direct view of the
-    surface: the metal is in front of it. Nothing is marked when the corners are not in x order.
+    surface: the metal is in front of it. Nothing is marked when the corners are out of x order
+    by more than ``tol`` (a collapsed open V-root puts P2, P3 and P4 on one spot, in any order).
     """
     K = cur.shape[0]
     for i in range(n):
         out[i] = False
     for k in range(1, K):
-        if not (cur[k, 0] >= cur[k - 1, 0]):
+        if not (cur[k, 0] >= cur[k - 1, 0] - tol):
             return
     for i in range(n):
         xi = x[i]
@@ -1198,18 +1204,32 @@ def _bead_mid(model, p2x, p2z, p4x, p4z, cenx, cenz):
 
 
 @njit(cache=True)
-def _side_end(x, z, n, model, rms, ax, az, step):
+def _side_end(x, z, n, model, rms, ax, az, step, hidden):
     """Lower end of a groove side at an open root: walking from the point nearest to the sides'
     intersection (ax, az) in direction ``step``, the first of three consecutive points within
-    max(4·rms, 0.05 mm) of the side's line, projected onto it. (ok, x, z)."""
+    max(4·rms, 0.05 mm) of the side's line, projected onto it. (ok, x, z). Points ``hidden``
+    behind the corner polyline (mirror ghosts, often in every other column of a glossy bevel) are
+    skipped: they neither start the walk nor break a run."""
     if model[0] != 0.0:
         return False, 0.0, 0.0
-    j, _ = _nearest(x, z, n, ax, az)
+    j = -1
+    best = np.inf
+    for i in range(n):
+        if not hidden[i]:
+            d = (x[i] - ax) ** 2 + (z[i] - az) ** 2
+            if d < best:
+                best = d
+                j = i
+    if j < 0:
+        return False, 0.0, 0.0
     thr = max(4.0 * rms, 0.05)
     i = j
     run = 0
     first = -1
     while 0 <= i < n:
+        if hidden[i]:
+            i += step
+            continue
         if _model_dist(model, x[i], z[i]) <= thr:
             if run == 0:
                 first = i
@@ -1308,8 +1328,10 @@ def _corners(
         az = new[p2, 1]
         _, gap = _nearest(x, z, n, ax, az)
         if gap > prm[2]:
-            ok_l, lx, lz = _side_end(x, z, n, models[bead - 1], rms[bead - 1], ax, az, -1)
-            ok_r, rx, rz = _side_end(x, z, n, models[bead + 1], rms[bead + 1], ax, az, 1)
+            hidden = np.empty(n, np.bool_)
+            _behind(x, z, n, new, prm[26], hidden)
+            ok_l, lx, lz = _side_end(x, z, n, models[bead - 1], rms[bead - 1], ax, az, -1, hidden)
+            ok_r, rx, rz = _side_end(x, z, n, models[bead + 1], rms[bead + 1], ax, az, 1, hidden)
             if ok_l and ok_r:
                 for k in (p2, p4):
                     new[k, 0] = 0.5 * (lx + rx)

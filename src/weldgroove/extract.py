@@ -138,7 +138,11 @@ class ExtractorParams:
         ``cnn``: when the guard rejected a correction for moving too far, it is run again allowed
         to move this far; a converged result with acceptable evidence is returned as
         ``low_confidence`` (never ``ok``), otherwise the network's estimate as
-        ``correction_rejected``. 0 disables the retry.
+        ``correction_rejected``. 0 (the default) disables the retry: on the calibrated
+        simulator the retried corners were worse than the network's own estimate (a tuning set of
+        1,000 profiles: inner-corner mean 0.454 mm with an 8 mm retry, 0.423 mm without; the
+        retried profiles themselves 0.53 mm before, 2.1 mm after), because a correction that has
+        to travel that far has mostly followed a ghost run.
     max_last_move_mm : float
         A correction that hit its iteration cap is still ``ok`` if its last round moved no corner
         more than this (a limit cycle between two point assignments, well inside the accuracy).
@@ -163,7 +167,7 @@ class ExtractorParams:
     max_ok_shift_mm: float = 2.0
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
-    retry_shift_mm: float = 8.0
+    retry_shift_mm: float = 0.0
 
     def __post_init__(self) -> None:
         if self.min_valid_points < 3:

@@ -280,17 +280,18 @@ def test_corrupted_grooves_get_a_documented_outcome(
         assert np.abs(res.points - g.truth).max() < 2.0, res
 
 
-def test_far_start_is_retried_but_never_ok(groove, oracle):
-    """P2 and P3 3.5 mm off: the guard rejects the first correction; the wider retry finds the
-    corners, and the result is low_confidence (the guard's doubt stays), with accurate points."""
+def test_far_start_is_rejected_or_retried_but_never_ok(groove, oracle):
+    """P2 and P3 3.5 mm off: the guard rejects the correction and the network's estimate is kept
+    (the default); with the opt-in wider retry the corners are found, and the result is
+    low_confidence (the guard's doubt stays), with accurate points."""
     g, p = groove
     start = g.truth.copy()
     start[1:3] += [3.5, -0.5]
     res = FeatureExtractor(model=oracle(default=start))(p)
+    assert res.status is Status.CORRECTION_REJECTED
+    np.testing.assert_array_equal(res.points, start)
+    wide = ExtractorParams(retry_shift_mm=8.0)
+    res = FeatureExtractor(model=oracle(default=start), params=wide)(p)
     assert res.status is Status.LOW_CONFIDENCE, res.message
     assert "max_shift_mm" in res.message
     np.testing.assert_allclose(res.points, g.truth, atol=0.1)
-    off = ExtractorParams(retry_shift_mm=0.0)
-    res = FeatureExtractor(model=oracle(default=start), params=off)(p)
-    assert res.status is Status.CORRECTION_REJECTED
-    np.testing.assert_array_equal(res.points, start)

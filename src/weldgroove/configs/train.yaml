@@ -13,9 +13,10 @@ jitter: {standoff: 20.0, tilt: 5.0, roll: 8.0, yaw: 3.0, lateral: 5.0}
 material_jitter: {albedo: [0.7, 1.3], specular: [0.6, 1.5], roughness: [0.7, 1.4]}
 # Domain randomisation of the noise model around its calibrated defaults (docs/blender.md): per
 # scene, mirror ghosts from weaker to stronger than the default 4.0, the speckle from the fast
-# backend's former to 1.5 x Blender's, and the bead glow Blender's triangulated route shows (0.4 mm)
-# in a part of the scenes.
-reflection_ranges: {ghost_gain: [1.0, 8.0], speckle_scale: [1.0, 3.0], bead_glow_mm: [0.0, 0.5]}
+# backend's former to 1.5 x Blender's, and a bead glow from none (the default) to 0.2 mm, which
+# gives the fast backend Blender's corner bias (+0.08 mm). A wider glow range (0-0.5) taught the
+# network to expect glow that the test distribution does not have: it biased P2-P4 by 0.3-0.4 mm.
+reflection_ranges: {ghost_gain: [1.0, 8.0], speckle_scale: [1.0, 3.0], bead_glow_mm: [0.0, 0.2]}
 tjoint:
   leg_diameter: [600.0, 2000.0]
   beta: [0.3, 0.9]
