@@ -94,6 +94,13 @@ class CorrectionParams:
     behind_mm : float
         Ghost test: a point between P1 and PK lying more than this behind the corner polyline
         (farther from the sensor, where the metal hides it) is not fitted and is flagged as noise.
+    outer_slope, outer_reach_mm : float
+        The ghost test beyond the outer corners (x outside P1…PK): within ``outer_reach_mm`` of
+        P1 / PK the plate surface is taken to fall away from the corner at most at this slope
+        (0.3: 17°, more than the pose's tilt and roll), and a point more than ``behind_mm`` below
+        that is a ghost. Mirror images of the bead run on there beneath the plate edge; without
+        this test they joined the bevel and bead fits (tuning sets: inner-corner mean 0.54 → 0.47 mm
+        V-groove, 0.27 → 0.25 mm T-joint).
     apex_mm : float
         The bead may collapse onto the intersection of the sides (open V root: P2 = P3 = P4) only
         when the initial P2 and P4 are closer than this.
@@ -176,6 +183,8 @@ class CorrectionParams:
     open_root_mm: float = 3.5
     outer_max_points: int = 80
     behind_mm: float = 1.0
+    outer_slope: float = 0.3
+    outer_reach_mm: float = 15.0
 
     def __post_init__(self) -> None:
         if self.max_iter < 1:
@@ -186,6 +195,11 @@ class CorrectionParams:
             )
         if self.curve not in ("auto", "line"):
             raise ValueError(f"CorrectionParams.curve must be 'auto' or 'line', got {self.curve!r}")
+        if not (self.outer_slope >= 0 and self.outer_reach_mm >= 0):
+            raise ValueError(
+                "CorrectionParams.outer_slope and outer_reach_mm must be >= 0, got "
+                f"{self.outer_slope}, {self.outer_reach_mm}"
+            )
         for name in (
             "tol_mm",
             "guard_mm",
@@ -242,6 +256,8 @@ class CorrectionParams:
                 self.behind_mm,
                 self.open_root_mm,
                 self.outer_max_points,
+                self.outer_slope,
+                self.outer_reach_mm,
             ],
             dtype=np.float64,
         )
@@ -958,13 +974,15 @@ def _adapt_guards(x, z, n, cur, near, seg_lo, seg_hi, models, rms, bead, prm, gs
 
 
 @njit(cache=True)
-def _behind(x, z, n, cur, tol, out):
+def _behind(x, z, n, cur, tol, slope, reach, out):
     """Mark points hidden behind the corner polyline P1 → … → PK (ghosts of inter-reflection).
 
     A point between P1 and PK in x that lies more than ``tol`` farther from the sensor (larger z)
     than the polyline at its x, and more than ``tol`` from it, cannot be a direct view of the
-    surface: the metal is in front of it. Nothing is marked when the corners are out of x order
-    by more than ``tol`` (a collapsed open V-root puts P2, P3 and P4 on one spot, in any order).
+    surface: the metal is in front of it. Beyond P1 and PK (within ``reach``) the surface is taken
+    to run on from the outer corner, falling away at most at ``slope``: mirror ghosts of the bead
+    run on beneath the plate edge there. Nothing is marked when the corners are out of x order by
+    more than ``tol`` (a collapsed open V-root puts P2, P3 and P4 on one spot, in any order).
     """
     K = cur.shape[0]
     for i in range(n):
@@ -975,6 +993,17 @@ def _behind(x, z, n, cur, tol, out):
     for i in range(n):
         xi = x[i]
         if not (cur[0, 0] < xi < cur[K - 1, 0]):
+            # Just beyond an outer corner the surface runs on: a point deeper than a surface
+            # falling away from that corner at ``slope`` (within ``reach`` of it) is inside the
+            # metal too.
+            if xi <= cur[0, 0]:
+                dx = cur[0, 0] - xi
+                zp = cur[0, 1] + slope * dx
+            else:
+                dx = xi - cur[K - 1, 0]
+                zp = cur[K - 1, 1] + slope * dx
+            if dx < reach and z[i] - zp > tol:
+                out[i] = True
             continue
         k = 1
         while k < K - 1 and cur[k, 0] < xi:
@@ -1036,7 +1065,7 @@ def _fit_segments(
     nc = np.full(n, -1, np.int64)
     counts = np.zeros(S, np.int64)
     hidden = np.empty(n, np.bool_)
-    _behind(x, z, n, cur, prm[26], hidden)
+    _behind(x, z, n, cur, prm[26], prm[29], prm[30], hidden)
     for s in range(S):
         lo = seg_lo[s]
         hi = seg_hi[s]
@@ -1329,7 +1358,7 @@ def _corners(
         _, gap = _nearest(x, z, n, ax, az)
         if gap > prm[2]:
             hidden = np.empty(n, np.bool_)
-            _behind(x, z, n, new, prm[26], hidden)
+            _behind(x, z, n, new, prm[26], prm[29], prm[30], hidden)
             ok_l, lx, lz = _side_end(x, z, n, models[bead - 1], rms[bead - 1], ax, az, -1, hidden)
             ok_r, rx, rz = _side_end(x, z, n, models[bead + 1], rms[bead + 1], ax, az, 1, hidden)
             if ok_l and ok_r:
@@ -1712,7 +1741,7 @@ def _correct_kernel(
         if dist[i] > t:
             noise[i] = True
     hidden = np.empty(n, np.bool_)
-    _behind(x, z, n, cur, prm[26], hidden)
+    _behind(x, z, n, cur, prm[26], prm[29], prm[30], hidden)
     for i in range(n):
         if hidden[i]:
             noise[i] = True

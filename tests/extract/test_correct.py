@@ -227,3 +227,28 @@ def test_read_only_and_strided_inputs_give_the_same_result(make_tjoint):
         res = correct_corners(prof, start, "tjoint")
         np.testing.assert_array_equal(res.points, ref.points)
         np.testing.assert_array_equal(res.noise_mask, ref.noise_mask)
+
+
+def test_ghost_run_beneath_the_plate_edge_is_not_fitted(make_vgroove):
+    """A glossy right bevel shows, in every other column of its lower part, the mirror image of the
+    bead running on beneath the right plate, past P5 in x (where the corner polyline does not
+    reach). The ghost test beyond the outer corners flags those points and the corners stay
+    exact; without it (outer_reach_mm=0) the bevel fit follows them."""
+    rng = np.random.default_rng(5)
+    g = make_vgroove(root_width=4.0, e_r=0.5)
+    p = _noisy(g.profile, rng)
+    p4, p5 = g.truth[3], g.truth[4]
+    valid = np.isfinite(p).all(axis=1)
+    bevel = np.flatnonzero(valid & (p[:, 0] > p4[0] + 0.5) & (p[:, 1] > p5[1] + 3.0))
+    ghost = bevel[::2]
+    t = np.linspace(0.0, 1.0, len(ghost))
+    p[ghost, 0] = p5[0] + 0.5 + 6.0 * t
+    p[ghost, 1] = p4[1] - 0.5 + 0.8 * t  # 9-10 mm beneath the plate surface at P5
+    assert len(ghost) >= 10
+    start = g.truth + np.array([0.3, -0.2])
+    res = correct_corners(p, start, "vgroove")
+    assert not res.rejected, res.reason
+    assert res.noise_mask[ghost].all()
+    np.testing.assert_allclose(res.points, g.truth, atol=0.1)
+    blind = correct_corners(p, start, "vgroove", CorrectionParams(outer_reach_mm=0.0))
+    assert blind.rejected or np.abs(blind.points - g.truth).max() > 0.3
