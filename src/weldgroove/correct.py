@@ -299,6 +299,10 @@ class CorrectionResult:
         not count.
     initial : ndarray, shape (K, 2)
         The estimate the correction started from.
+    extent : dict of str to float
+        Inner segments: the stretch of the corner-to-corner chord that the fitted points span, as
+        a fraction of its length (NaN for outer segments). A side fitted on a short stretch only
+        has a poorly determined direction, and its corners are extrapolated along it.
     corrected : ndarray of bool, shape (K,)
         Points that were placed from fits (False: kept from the estimate, their fits degenerate).
     corner_sin : ndarray, shape (K,)
@@ -348,6 +352,7 @@ class CorrectionResult:
     last_move_mm: float = float("nan")
     guard_mm: dict[str, tuple[float, float]] = field(default_factory=dict)
     corner_gap_mm: np.ndarray | None = None
+    extent: dict[str, float] = field(default_factory=dict)
 
     @property
     def shift_mm(self) -> np.ndarray:
@@ -1778,6 +1783,26 @@ def _correct_kernel(
             cov[s] = 1.0 if cnts[s] > 0 else 0.0
         else:
             cov[s] = min(1.0, covered[s] / span)
+    # Extent: how much of an inner segment's corner-to-corner chord its fitted points span.
+    extent = np.full(S, np.nan)
+    for s in range(S):
+        lo = seg_lo[s]
+        hi = seg_hi[s]
+        if lo < 0 or hi < 0:
+            continue
+        ex = cur[hi, 0] - cur[lo, 0]
+        ez = cur[hi, 1] - cur[lo, 1]
+        length = _hyp(ex, ez)
+        if not (length > 0.0):
+            continue
+        tmin = np.inf
+        tmax = -np.inf
+        for i in range(n):
+            if used[i] == s:
+                t = ((x[i] - cur[lo, 0]) * ex + (z[i] - cur[lo, 1]) * ez) / length
+                tmin = min(tmin, t)
+                tmax = max(tmax, t)
+        extent[s] = (tmax - tmin) / length if tmax >= tmin else 0.0
     return (
         delta,
         cur,
@@ -1800,6 +1825,7 @@ def _correct_kernel(
         far,
         moved,
         rest,
+        extent,
     )
 
 
@@ -1948,6 +1974,7 @@ def _correct_profile(
                 False,
                 0.0,
                 7,
+                np.full(seg_lo.shape[0], np.nan),
             ),
         )
     out = _correct_kernel(
@@ -1999,6 +2026,7 @@ def _correct_profile(
             out[18],
             out[19],
             out[20],
+            out[21],
         ),
     )
 
@@ -2227,6 +2255,7 @@ def _result(init, groove, out) -> CorrectionResult:
         _far,
         _moved,
         _rest,
+        extent,
     ) = out
     segs = groove.segment_names
     rejected = reason != 0
@@ -2256,6 +2285,7 @@ def _result(init, groove, out) -> CorrectionResult:
         last_move_mm=float(last_move),
         guard_mm={s: (g[0], g[1]) for s, g in zip(segs, guard_rows, strict=True)},
         corner_gap_mm=gaps,
+        extent=dict(zip(segs, extent.tolist(), strict=True)),
     )
 
 

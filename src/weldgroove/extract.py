@@ -104,6 +104,12 @@ class ExtractorParams:
         30–57 % of its points are ghosts), so its coverage is often low while its fit is good;
         below 30 % the inner-corner error of the corrected points rises (0.33 mm mean against
         0.16 mm on ``ok`` profiles, simulated tuning set).
+    min_side_extent : float
+        A groove side (T-joint bevel, V-groove bevels) must be fitted on points spanning at least
+        this share of its corner-to-corner distance for ``ok``: a short stretch (next to a rounded
+        edge, the rest hidden by ghosts or fillets) fixes the side's direction poorly. 0.4: on the
+        Blender-calibration poses every ``ok`` more than 1 mm off had less than 0.5, and on the
+        T-joint tuning set 10 of 529 ``ok`` (none off by 1 mm) have less than 0.4.
     max_segment_rms_mm : float
         Every fitted segment's RMS residual must stay below this for ``ok`` (ground bevels are
         wavy by up to a few tenths of a mm).
@@ -156,6 +162,7 @@ class ExtractorParams:
     min_side_coverage: float = 0.2
     min_depth_mm: float = 1.0
     min_coverage: float = 0.3
+    min_side_extent: float = 0.4
     max_segment_rms_mm: float = 0.25
     max_bead_rms_mm: float = 0.05
     max_corner_gap_mm: float = 1.2
@@ -186,7 +193,13 @@ class ExtractorParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"ExtractorParams.{name} must be finite and > 0, got {v}")
-        for name in ("flat_share", "min_side_coverage", "min_coverage", "max_noise_share"):
+        for name in (
+            "flat_share",
+            "min_side_coverage",
+            "min_coverage",
+            "min_side_extent",
+            "max_noise_share",
+        ):
             v = getattr(self, name)
             if not (0 <= v <= 1):
                 raise ValueError(f"ExtractorParams.{name} must be in [0, 1], got {v}")
@@ -356,6 +369,14 @@ def decide_status(
         lim = params.max_bead_rms_mm if s == "bead" else params.max_segment_rms_mm
         if not (r <= lim):
             return Status.LOW_CONFIDENCE, f"segment {s} fit rms {r:.3f} mm above {lim} mm"
+    for s in groove.segment_names:
+        ext = corr.extent.get(s, math.nan)
+        if s != "bead" and math.isfinite(ext) and ext < params.min_side_extent:
+            return Status.LOW_CONFIDENCE, (
+                f"segment {s} fitted over {ext:.0%} of its corners' distance only (below "
+                f"{params.min_side_extent:.0%}): its direction, and the corners on it, are "
+                "extrapolated"
+            )
     g_max = params.correction.guard_max_mm
     seg = groove.segment_names
     b = seg.index("bead")

@@ -252,3 +252,22 @@ def test_ghost_run_beneath_the_plate_edge_is_not_fitted(make_vgroove):
     np.testing.assert_allclose(res.points, g.truth, atol=0.1)
     blind = correct_corners(p, start, "vgroove", CorrectionParams(outer_reach_mm=0.0))
     assert blind.rejected or np.abs(blind.points - g.truth).max() > 0.3
+
+
+def test_extent_measures_how_much_of_a_side_is_fitted(make_tjoint):
+    """``extent``: the share of the bevel's P1-P2 chord that its fitted points span. A clean
+    bevel is fitted over most of it (all but the guard bands); with its lower 70 % missing (a
+    dropout), only the upper stretch is, and the extent says so."""
+    g = make_tjoint()
+    res = correct_corners(g.profile, g.truth + 0.3, "tjoint")
+    assert not res.rejected
+    assert 0.6 < res.extent["bevel"] <= 1.0
+    assert np.isnan(res.extent["leg"]) and np.isnan(res.extent["brace_wall"])
+    p = g.profile.copy()
+    p1, p2 = g.truth[0], g.truth[1]
+    u = (p2 - p1) / np.linalg.norm(p2 - p1)
+    t = (p - p1) @ u / np.linalg.norm(p2 - p1)
+    d = np.abs((p - p1) @ np.array([-u[1], u[0]]))
+    p[(t > 0.3) & (t < 1.0) & (d < 0.5)] = np.nan
+    short = correct_corners(p, g.truth, "tjoint")
+    assert short.extent["bevel"] < 0.3

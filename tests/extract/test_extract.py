@@ -295,3 +295,25 @@ def test_far_start_is_rejected_or_retried_but_never_ok(groove, oracle):
     assert res.status is Status.LOW_CONFIDENCE, res.message
     assert "max_shift_mm" in res.message
     np.testing.assert_allclose(res.points, g.truth, atol=0.1)
+
+
+def test_a_side_fitted_on_a_short_stretch_is_not_ok(groove, oracle):
+    """The status evidence: a bevel whose fitted points span less than ``min_side_extent`` of
+    P1-P2 makes the result low_confidence (the bevel's direction, hence P1 and P2, is
+    extrapolated), and the message names the segment and the share."""
+    import dataclasses
+
+    from weldgroove.correct import correct_corners
+    from weldgroove.extract import decide_status
+    from weldgroove.grooves import get_groove
+
+    g, p = groove
+    corr = correct_corners(p, g.truth, "tjoint")
+    tj = get_groove("tjoint")
+    n_valid = int(np.isfinite(p).all(axis=1).sum())
+    status, msg = decide_status(corr, tj, n_valid, ExtractorParams())
+    assert status is Status.OK, msg
+    short = dataclasses.replace(corr, extent={**corr.extent, "bevel": 0.25})
+    status, msg = decide_status(short, tj, n_valid, ExtractorParams())
+    assert status is Status.LOW_CONFIDENCE
+    assert "bevel" in msg and "25%" in msg
