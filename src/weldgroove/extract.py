@@ -119,9 +119,15 @@ class ExtractorParams:
         simulated test set the bead RMS is the evidence most correlated with the P2 error).
     max_corner_gap_mm : float
         The inner corners (P2, P4) must lie within this of a valid point for ``ok``: a corner
-        extrapolated farther under a toe fillet or across a dropout is poorly determined. Nor is a
-        result whose bevel (V-groove: either bevel) does not join its fit within
-        ``correction.guard_max_mm`` of P2 / P4.
+        extrapolated farther under a toe fillet or across a dropout is poorly determined.
+    max_extrapolated_shift_mm : float
+        When a bevel (V-groove: either bevel) does not join its fit within
+        ``correction.guard_max_mm`` of P2 / P4 (the corner is extrapolated: the bevel's lower part
+        is ghosts or fillet), the result is ``ok`` only if the correction moved that corner at
+        most this far from the network's estimate: two independent estimates must agree. 1.0 mm;
+        rejecting every such profile (the former rule) cost a third of the ``ok`` results, mostly
+        accurate ones (tuning sets: ok 35 → 48 % T-joint, 25 → 39 % V-groove, no new wrong ``ok``
+        on six tuning and calibration sets).
     max_bead_sagitta_mm, max_bead_concavity_mm : float
         A bead arc bulging more than this (convex) or sagging more than this (concave) over the
         chord P2–P4 is not ``ok``: root beads are convex by 0.3–2 mm or ground to concave by at most
@@ -172,6 +178,7 @@ class ExtractorParams:
     min_heel_sin: float = 0.6
     max_noise_share: float = 0.3
     max_ok_shift_mm: float = 2.0
+    max_extrapolated_shift_mm: float = 1.0
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
     retry_shift_mm: float = 0.0
@@ -383,11 +390,15 @@ def decide_status(
     for s, end in ((seg[b - 1], 1), (seg[b + 1], 0)):
         g = corr.guard_mm.get(s, (0.0, 0.0))[end]
         if g >= g_max and not corr.apex:
-            corner = names[groove.inner[0] if end == 1 else groove.inner[1]]
-            return Status.LOW_CONFIDENCE, (
-                f"segment {s} does not join its fit within {g_max} mm of {corner}: the corner "
-                "is extrapolated"
-            )
+            k = groove.inner[0] if end == 1 else groove.inner[1]
+            moved = float(corr.shift_mm[k])
+            if moved > params.max_extrapolated_shift_mm:
+                return Status.LOW_CONFIDENCE, (
+                    f"segment {s} does not join its fit within {g_max} mm of {names[k]}, and the "
+                    f"correction moved {names[k]} {moved:.2f} mm from the network's estimate (> "
+                    f"{params.max_extrapolated_shift_mm} mm): the corner is extrapolated and "
+                    "not confirmed"
+                )
     if corr.corner_gap_mm is not None:
         for k in groove.inner:
             gap = float(corr.corner_gap_mm[k])

@@ -317,3 +317,28 @@ def test_a_side_fitted_on_a_short_stretch_is_not_ok(groove, oracle):
     status, msg = decide_status(short, tj, n_valid, ExtractorParams())
     assert status is Status.LOW_CONFIDENCE
     assert "bevel" in msg and "25%" in msg
+
+
+def test_an_extrapolated_corner_must_agree_with_the_network(groove, oracle):
+    """A bevel that does not join its fit within guard_max_mm of P2 leaves P2 extrapolated: the
+    result stays ok only while the correction moved P2 at most max_extrapolated_shift_mm (1 mm)
+    from the network's estimate."""
+    import dataclasses
+
+    from weldgroove.correct import correct_corners
+    from weldgroove.extract import decide_status
+    from weldgroove.grooves import get_groove
+
+    g, p = groove
+    tj = get_groove("tjoint")
+    n_valid = int(np.isfinite(p).all(axis=1).sum())
+    corr = correct_corners(p, g.truth, "tjoint")
+    g_max = ExtractorParams().correction.guard_max_mm
+    guards = {**corr.guard_mm, "bevel": (corr.guard_mm["bevel"][0], g_max)}
+    for offset, want in ((0.6, Status.OK), (1.4, Status.LOW_CONFIDENCE)):
+        initial = corr.points.copy()
+        initial[1, 0] += offset
+        c = dataclasses.replace(corr, guard_mm=guards, initial=initial)
+        status, msg = decide_status(c, tj, n_valid, ExtractorParams())
+        assert status is want, (offset, msg)
+    assert "P2" in msg and "not confirmed" in msg
