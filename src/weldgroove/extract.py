@@ -132,6 +132,13 @@ class ExtractorParams:
         A bead arc bulging more than this (convex) or sagging more than this (concave) over the
         chord P2–P4 is not ``ok``: root beads are convex by 0.3–2 mm or ground to concave by at most
         0.5 mm (``reference/tjoint_geometry.md`` §7); a tighter arc is a toe fillet or reflections.
+    max_edge_lever_mm : float
+        T-joint: P5 is the brace wall's fitted line carried to the leg, so its error is about the
+        wall fit's direction error times |P1–P5| / sin(angle at P5). Above this lever the result
+        is not ``ok``. 100 mm: 1 mm of P5 error at a direction error of 0.01 rad (the wall fit's
+        p95 on the T-joint tuning set is 0.009 rad). On eight simulated full-joint scans no ``ok``
+        profile came near it (largest lever 59 mm); on the demo joint, whose leg edge lies up to
+        70 mm from P1, it stops an ``ok`` with P5 3.2 mm off.
     min_corner_sin : float
         |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
     min_heel_sin : float
@@ -179,6 +186,7 @@ class ExtractorParams:
     max_noise_share: float = 0.3
     max_ok_shift_mm: float = 2.0
     max_extrapolated_shift_mm: float = 1.0
+    max_edge_lever_mm: float = 100.0
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
     retry_shift_mm: float = 0.0
@@ -194,6 +202,7 @@ class ExtractorParams:
             "max_segment_rms_mm",
             "max_bead_rms_mm",
             "max_corner_gap_mm",
+            "max_edge_lever_mm",
             "max_ok_shift_mm",
             "agree_mm",
         ):
@@ -423,6 +432,18 @@ def decide_status(
                 f"brace wall and bevel meet at {math.degrees(math.asin(s1)):.0f}° at P1 (heel "
                 f"zone, below {math.degrees(math.asin(params.min_heel_sin)):.0f}°): the root toe "
                 "P2 is poorly determined there"
+            )
+    if groove.name == "tjoint":
+        # P5 is the brace wall's line carried to the leg: its error is about the wall fit's
+        # direction error times this lever.
+        (p1x, p1z), (p5x, p5z) = rows[0], rows[-1]
+        s5 = float(corr.corner_sin[-1])
+        lever = math.hypot(p5x - p1x, p5z - p1z) / s5 if s5 > 0 else math.inf
+        if lever > params.max_edge_lever_mm:
+            return Status.LOW_CONFIDENCE, (
+                f"P5 is extrapolated {math.hypot(p5x - p1x, p5z - p1z):.0f} mm along the brace "
+                f"wall and meets the leg at {math.degrees(math.asin(min(s5, 1.0))):.0f}° "
+                f"(lever {lever:.0f} mm > {params.max_edge_lever_mm:.0f} mm)"
             )
     for k, s in enumerate(corr.corner_sin.tolist()):
         if math.isfinite(s) and s < params.min_corner_sin:

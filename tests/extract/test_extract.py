@@ -342,3 +342,29 @@ def test_an_extrapolated_corner_must_agree_with_the_network(groove, oracle):
         status, msg = decide_status(c, tj, n_valid, ExtractorParams())
         assert status is want, (offset, msg)
     assert "P2" in msg and "not confirmed" in msg
+
+
+def test_a_far_extrapolated_p5_is_not_ok(groove, oracle):
+    """T-joint P5 is the brace wall's line carried to the leg: with |P1-P5| / sin(angle at P5)
+    above max_edge_lever_mm (100 mm) the result is low_confidence, below it ok. (P5 is placed
+    60 mm from P1 along the wall line; the angle at P5 is set.)"""
+    import dataclasses
+
+    from weldgroove.correct import correct_corners
+    from weldgroove.extract import decide_status
+    from weldgroove.grooves import get_groove
+
+    g, p = groove
+    tj = get_groove("tjoint")
+    n_valid = int(np.isfinite(p).all(axis=1).sum())
+    corr = correct_corners(p, g.truth, "tjoint")
+    pts = corr.points.copy()
+    u = (pts[4] - pts[0]) / np.hypot(*(pts[4] - pts[0]))
+    pts[4] = pts[0] + 60.0 * u
+    for sin5, want in ((0.9, Status.OK), (0.5, Status.LOW_CONFIDENCE)):
+        sin = corr.corner_sin.copy()
+        sin[4] = sin5
+        c = dataclasses.replace(corr, points=pts, initial=pts.copy(), corner_sin=sin)
+        status, msg = decide_status(c, tj, n_valid, ExtractorParams())
+        assert status is want, (sin5, msg)
+    assert "P5 is extrapolated 60 mm" in msg and "lever 120 mm" in msg
