@@ -297,10 +297,9 @@ def test_far_start_is_rejected_or_retried_but_never_ok(groove, oracle):
     np.testing.assert_allclose(res.points, g.truth, atol=0.1)
 
 
-def test_a_side_fitted_on_a_short_stretch_is_not_ok(groove, oracle):
-    """The status evidence: a bevel whose fitted points span less than ``min_side_extent`` of
-    P1-P2 makes the result low_confidence (the bevel's direction, hence P1 and P2, is
-    extrapolated), and the message names the segment and the share."""
+def _judge(groove):
+    """The correction of a clean constructed T-joint from its truth, and a judge of edited copies
+    of it: ``judge(**changes)`` -> (status, message) of ``decide_status`` with default params."""
     import dataclasses
 
     from weldgroove.correct import correct_corners
@@ -311,60 +310,51 @@ def test_a_side_fitted_on_a_short_stretch_is_not_ok(groove, oracle):
     corr = correct_corners(p, g.truth, "tjoint")
     tj = get_groove("tjoint")
     n_valid = int(np.isfinite(p).all(axis=1).sum())
-    status, msg = decide_status(corr, tj, n_valid, ExtractorParams())
+
+    def judge(**changes):
+        return decide_status(dataclasses.replace(corr, **changes), tj, n_valid, ExtractorParams())
+
+    return corr, judge
+
+
+def test_a_side_fitted_on_a_short_stretch_is_not_ok(groove):
+    """The status evidence: a bevel whose fitted points span less than ``min_side_extent`` of
+    P1-P2 makes the result low_confidence (the bevel's direction, hence P1 and P2, is
+    extrapolated), and the message names the segment and the share."""
+    corr, judge = _judge(groove)
+    status, msg = judge()
     assert status is Status.OK, msg
-    short = dataclasses.replace(corr, extent={**corr.extent, "bevel": 0.25})
-    status, msg = decide_status(short, tj, n_valid, ExtractorParams())
+    status, msg = judge(extent={**corr.extent, "bevel": 0.25})
     assert status is Status.LOW_CONFIDENCE
     assert "bevel" in msg and "25%" in msg
 
 
-def test_an_extrapolated_corner_must_agree_with_the_network(groove, oracle):
+def test_an_extrapolated_corner_must_agree_with_the_network(groove):
     """A bevel that does not join its fit within guard_max_mm of P2 leaves P2 extrapolated: the
     result stays ok only while the correction moved P2 at most max_extrapolated_shift_mm (1 mm)
     from the network's estimate."""
-    import dataclasses
-
-    from weldgroove.correct import correct_corners
-    from weldgroove.extract import decide_status
-    from weldgroove.grooves import get_groove
-
-    g, p = groove
-    tj = get_groove("tjoint")
-    n_valid = int(np.isfinite(p).all(axis=1).sum())
-    corr = correct_corners(p, g.truth, "tjoint")
+    corr, judge = _judge(groove)
     g_max = ExtractorParams().correction.guard_max_mm
     guards = {**corr.guard_mm, "bevel": (corr.guard_mm["bevel"][0], g_max)}
     for offset, want in ((0.6, Status.OK), (1.4, Status.LOW_CONFIDENCE)):
         initial = corr.points.copy()
         initial[1, 0] += offset
-        c = dataclasses.replace(corr, guard_mm=guards, initial=initial)
-        status, msg = decide_status(c, tj, n_valid, ExtractorParams())
+        status, msg = judge(guard_mm=guards, initial=initial)
         assert status is want, (offset, msg)
     assert "P2" in msg and "not confirmed" in msg
 
 
-def test_a_far_extrapolated_p5_is_not_ok(groove, oracle):
+def test_a_far_extrapolated_p5_is_not_ok(groove):
     """T-joint P5 is the brace wall's line carried to the leg: with |P1-P5| / sin(angle at P5)
     above max_edge_lever_mm (100 mm) the result is low_confidence, below it ok. (P5 is placed
     60 mm from P1 along the wall line; the angle at P5 is set.)"""
-    import dataclasses
-
-    from weldgroove.correct import correct_corners
-    from weldgroove.extract import decide_status
-    from weldgroove.grooves import get_groove
-
-    g, p = groove
-    tj = get_groove("tjoint")
-    n_valid = int(np.isfinite(p).all(axis=1).sum())
-    corr = correct_corners(p, g.truth, "tjoint")
+    corr, judge = _judge(groove)
     pts = corr.points.copy()
     u = (pts[4] - pts[0]) / np.hypot(*(pts[4] - pts[0]))
     pts[4] = pts[0] + 60.0 * u
     for sin5, want in ((0.9, Status.OK), (0.5, Status.LOW_CONFIDENCE)):
         sin = corr.corner_sin.copy()
         sin[4] = sin5
-        c = dataclasses.replace(corr, points=pts, initial=pts.copy(), corner_sin=sin)
-        status, msg = decide_status(c, tj, n_valid, ExtractorParams())
+        status, msg = judge(points=pts, initial=pts.copy(), corner_sin=sin)
         assert status is want, (sin5, msg)
     assert "P5 is extrapolated 60 mm" in msg and "lever 120 mm" in msg
