@@ -438,10 +438,11 @@ def decide_status(
         # direction error times this lever.
         (p1x, p1z), (p5x, p5z) = rows[0], rows[-1]
         s5 = float(corr.corner_sin[-1])
-        lever = math.hypot(p5x - p1x, p5z - p1z) / s5 if s5 > 0 else math.inf
+        reach = math.hypot(p5x - p1x, p5z - p1z)
+        lever = reach / s5 if s5 > 0 else math.inf
         if lever > params.max_edge_lever_mm:
             return Status.LOW_CONFIDENCE, (
-                f"P5 is extrapolated {math.hypot(p5x - p1x, p5z - p1z):.0f} mm along the brace "
+                f"P5 is extrapolated {reach:.0f} mm along the brace "
                 f"wall and meets the leg at {math.degrees(math.asin(min(s5, 1.0))):.0f}° "
                 f"(lever {lever:.0f} mm > {params.max_edge_lever_mm:.0f} mm)"
             )
