@@ -16,7 +16,8 @@ pytest.importorskip("onnxscript")
 from weldgroove.model.card import read_card, sha256_file  # noqa: E402
 from weldgroove.model.data import TrainingData  # noqa: E402
 from weldgroove.model.encoding import decode, encode  # noqa: E402
-from weldgroove.model.export import export_run  # noqa: E402
+from weldgroove.model.export import InferenceGraph, export_run  # noqa: E402
+from weldgroove.model.network import GrooveCNN  # noqa: E402
 from weldgroove.model.runtime import ModelError, OnnxGrooveModel  # noqa: E402
 from weldgroove.model.train import TrainArgs, build_model, load_checkpoint, train  # noqa: E402
 
@@ -56,6 +57,38 @@ def test_onnx_agrees_with_torch_within_1e4_mm(exported, grooves):
     assert np.abs(got - ref).max() <= 1e-4
     # Batch 1 and a single (M, 2) profile give the same points.
     np.testing.assert_allclose(model.predict(profiles[3]), got[3], atol=1e-5)
+
+
+def test_inference_graph_is_the_same_function_laid_out_in_2d():
+    # Batch norm with non-trivial statistics, so that folding it into the convolutions is tested.
+    torch.manual_seed(0)
+    net = GrooveCNN(num_points=5)
+    for i in range(1, 7):
+        bn = getattr(net, f"bn{i}")
+        with torch.no_grad():
+            bn.running_mean.uniform_(-0.5, 0.5)
+            bn.running_var.uniform_(0.5, 2.0)
+            bn.weight.uniform_(0.5, 1.5)
+            bn.bias.uniform_(-0.2, 0.2)
+    net.eval()
+    graph = InferenceGraph(net).eval()
+    x = torch.randn(16, 3, 128)
+    with torch.no_grad():
+        np.testing.assert_allclose(graph(x).numpy(), net(x).numpy(), atol=1e-5)
+    assert all(c.weight.dim() == 4 and c.weight.shape[2] == 1 for c in graph.convs)
+
+
+def test_exported_graph_has_2d_convolutions_and_no_batch_norm(exported):
+    import onnx
+
+    root, _ = exported
+    graph = onnx.load(root / "models" / "tiny-v0.onnx").graph
+    ops = [n.op_type for n in graph.node]
+    convs = [n for n in graph.node if n.op_type == "Conv"]
+    assert len(convs) == 6 and "BatchNormalization" not in ops
+    for node in convs:
+        kernel = next(a for a in node.attribute if a.name == "kernel_shape").ints
+        assert len(kernel) == 2 and kernel[0] == 1
 
 
 def test_predict_gives_nan_rows_for_empty_profiles(exported, grooves):

@@ -29,13 +29,61 @@ INPUT_NAME = "x"
 OUTPUT_NAME = "y"
 
 
+class InferenceGraph(torch.nn.Module):
+    """The graph that export writes: ``model`` (eval mode) with each Conv1d + BatchNorm1d folded
+    into one Conv2d of height 1, and max-pooling as a (1, 2) MaxPool2d.
+
+    The same function as :class:`GrooveCNN` in eval mode, to float32 rounding (tested), and the
+    same parameters once batch norm is folded; only the layout changes. onnxruntime's CPU provider
+    runs 2-D convolutions in its blocked NCHWc kernels and 1-D ones by a generic im2col path: on
+    the project's 2-core x86_64 VM the 2-D graph ran the batch of 256 about twice as fast on one
+    thread (36 700 vs 17 900 profiles/s) and batch 1 in 0.041 vs 0.073 ms (docs/model.md).
+    """
+
+    def __init__(self, model: GrooveCNN) -> None:
+        super().__init__()
+        model = model.eval()
+        self.pad = model.pad1.padding
+        convs = []
+        for i in range(1, 7):
+            conv: torch.nn.Conv1d = getattr(model, f"conv{i}")
+            bn: torch.nn.BatchNorm1d = getattr(model, f"bn{i}")
+            c2 = torch.nn.Conv2d(
+                conv.in_channels,
+                conv.out_channels,
+                (1, conv.kernel_size[0]),
+                padding=(0, conv.padding[0]),  # type: ignore[index]
+            )
+            with torch.no_grad():
+                gain = bn.weight / torch.sqrt(bn.running_var + bn.eps)  # type: ignore[operator]
+                bias = conv.bias if conv.bias is not None else torch.zeros_like(gain)
+                c2.weight.copy_((conv.weight * gain[:, None, None]).unsqueeze(2))
+                c2.bias.copy_((bias - bn.running_mean) * gain + bn.bias)  # type: ignore[operator]
+            convs.append(c2)
+        self.convs = torch.nn.ModuleList(convs)
+        self.fc1 = model.fc1
+        self.fc2 = model.fc2
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Encoded batch (B, C, L) to normalised points (B, 2K), as :meth:`GrooveCNN.forward`."""
+        x = torch.nn.functional.pad(x, self.pad).unsqueeze(2)
+        for i, conv in enumerate(self.convs):
+            x = torch.relu(conv(x))
+            if i > 0:
+                x = torch.nn.functional.max_pool2d(x, (1, 2))
+        x = torch.relu(self.fc1(torch.flatten(x, 1)))
+        return self.fc2(x)
+
+
 def export_onnx(model: GrooveCNN, path: str | Path, length: int = 128) -> int:
     """Write ``model`` (eval mode) as ONNX with a dynamic batch axis; returns the opset.
 
-    Uses the dynamo exporter (``torch.onnx.export(..., dynamo=True)``, needs onnxscript); the
-    weights are stored inside the file (no external data).
+    The graph is :class:`InferenceGraph` (the same function, laid out for onnxruntime's fast 2-D
+    convolutions). Uses the dynamo exporter (``torch.onnx.export(..., dynamo=True)``, needs
+    onnxscript); the weights are stored inside the file (no external data).
     """
     model = model.eval()
+    graph = InferenceGraph(model).eval()
     x = torch.zeros(2, model.in_channels, length)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -44,7 +92,7 @@ def export_onnx(model: GrooveCNN, path: str | Path, length: int = 128) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         program = torch.onnx.export(
-            model,
+            graph,
             (x,),
             str(path),
             dynamo=True,
