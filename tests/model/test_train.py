@@ -103,3 +103,35 @@ def test_init_from_starts_at_the_parents_weights(tmp_path, data):
     ckpt = load_checkpoint(tmp_path / "child" / "checkpoint.pt")
     assert ckpt["parent"]["checkpoint"] == str(tmp_path / "parent")
     assert ckpt["parent"]["best_val_mm"] == pytest.approx(parent["best_val_mm"])
+
+
+def test_init_from_keeps_the_parents_validation_split(tmp_path, data):
+    # A child with another seed on the same data validates on the parent's validation profiles
+    # (never trained on by either), so its error before training equals the parent's best.
+    parent = train(_args(tmp_path, "parent", 2, seed=0), data=data, progress=False)
+    child = train(
+        _args(tmp_path, "child", 1, seed=5, init_from=str(tmp_path / "parent")),
+        data=data,
+        progress=False,
+    )
+    assert child["initial_val_mm"] == pytest.approx(parent["best_val_mm"], rel=1e-6)
+    ckpt = load_checkpoint(tmp_path / "child" / "checkpoint.pt")
+    assert ckpt["args"]["split_seed"] == 0 and ckpt["args"]["seed"] == 5
+    assert ckpt["data"]["n_val"] == 40
+
+    # Other data: the child's own seed draws the split; an explicit split seed is kept.
+    other = TrainingData(
+        data.profiles, data.labels, "vgroove", NAMES, {"path": "other grooves", "n_profiles": 400}
+    )
+    train(
+        _args(tmp_path, "other", 1, seed=5, init_from=str(tmp_path / "parent")),
+        data=other,
+        progress=False,
+    )
+    assert load_checkpoint(tmp_path / "other" / "checkpoint.pt")["args"]["split_seed"] == 5
+    train(
+        _args(tmp_path, "explicit", 1, seed=5, split_seed=3, init_from=str(tmp_path / "parent")),
+        data=data,
+        progress=False,
+    )
+    assert load_checkpoint(tmp_path / "explicit" / "checkpoint.pt")["args"]["split_seed"] == 3

@@ -62,6 +62,12 @@ def train(
         None, "--lr-step", min=1, help="Halve the LR every N epochs (default: epochs / 6)."
     ),
     seed: int = typer.Option(0, "--seed"),
+    split_seed: int | None = typer.Option(
+        None,
+        "--split-seed",
+        help="Seed of the validation split (default: the parent's with --init-from on the same "
+        "data, else --seed).",
+    ),
     workers: int = typer.Option(0, "--workers", min=0, help="Loader processes for augmentation."),
     threads: int = typer.Option(2, "--threads", min=1, help="torch intra-op threads."),
     val_fraction: float = typer.Option(0.1, "--val-fraction", min=0.001, max=0.9),
@@ -107,6 +113,7 @@ def train(
                 augmentation=augmentation,
                 resume=resume,
                 init_from=str(init_from) if init_from else None,
+                split_seed=split_seed,
                 command=_command_line(ctx),
             )
             result = run_training(args, progress=progress)

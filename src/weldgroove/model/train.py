@@ -68,7 +68,12 @@ class TrainArgs:
     lr_step : int or None
         Halve the learning rate every this many epochs (default ``max(1, round(epochs / 6))``).
     seed : int
-        Seed of the split, the initial weights and the augmentation.
+        Seed of the initial weights and the augmentation, and of the validation split unless
+        ``split_seed`` says otherwise.
+    split_seed : int or None
+        Seed of the validation split. Default: the parent's split seed when ``init_from`` names a
+        run on the same dataset (so that the validation profiles are ones the parent never
+        trained on either), else ``seed``. Resolved before the run starts and saved with it.
     workers : int
         DataLoader worker processes that augment and encode batches (0: in the main process).
     threads : int
@@ -105,6 +110,7 @@ class TrainArgs:
     augment: bool = True
     resume: bool = False
     init_from: str | None = None
+    split_seed: int | None = None
     command: str = ""
     encoding: dict[str, Any] = field(default_factory=dict)
     augmentation: dict[str, Any] = field(default_factory=dict)
@@ -279,6 +285,26 @@ def build_model(ckpt: dict[str, Any]) -> GrooveCNN:
     return model.eval()
 
 
+def same_dataset(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two ``TrainingData.source`` records describe the same data: the same file contents
+    (creation time, generator config, profile counts, label source), wherever the file lies now;
+    by resolved path for sources without a creation time."""
+    keys = ("created", "n_profiles", "n_in_file_read", "labels", "config")
+    if a.get("created") is not None and b.get("created") is not None:
+        return all(a.get(k) == b.get(k) for k in keys)
+    pa, pb = a.get("path"), b.get("path")
+    if pa is None or pb is None:
+        return False
+    same_path = Path(pa).resolve() == Path(pb).resolve()
+    return same_path and a.get("n_profiles") == b.get("n_profiles")
+
+
+def _split_seed(ckpt: dict[str, Any]) -> int:
+    """The validation split's seed of a checkpoint (runs before ``split_seed``: their seed)."""
+    saved = ckpt["args"].get("split_seed")
+    return int(ckpt["args"]["seed"] if saved is None else saved)
+
+
 def train(
     args: TrainArgs,
     data: TrainingData | None = None,
@@ -351,7 +377,24 @@ def train(
     args.encoding, args.augmentation = enc.to_dict(), (aug or AugmentConfig()).to_dict()
     if data is None:
         data = load_training_data(args.data, args.labels, args.max_profiles)  # type: ignore[arg-type]
-    train_idx, val_idx = split_indices(len(data), args.val_fraction, args.seed)
+    if args.split_seed is None:
+        args.split_seed = args.seed
+        if parent is not None and same_dataset(parent["data"], data.source):
+            args.split_seed = _split_seed(parent)
+            if float(parent["args"].get("val_fraction", args.val_fraction)) == args.val_fraction:
+                console.print(
+                    f"validation split of {args.init_from} kept (split seed {args.split_seed}): "
+                    "this run validates on profiles its parent never trained on",
+                    soft_wrap=True,
+                )
+            else:
+                console.print(
+                    f"[yellow]warning:[/] --val-fraction {args.val_fraction} differs from the "
+                    f"parent's {parent['args'].get('val_fraction')}: part of this run's "
+                    "validation set may be profiles the parent trained on",
+                    soft_wrap=True,
+                )
+    train_idx, val_idx = split_indices(len(data), args.val_fraction, args.split_seed)
     from ..grooves import get_groove
 
     groove = get_groove(data.groove_type)
