@@ -41,6 +41,7 @@ def test_card_describes_the_model(exported):
     assert card.input.shape == [None, 3, 128] and card.output.shape == [None, 10]
     assert card.encoding["scale_mm"] == 20.0
     assert card.training["epochs_run"] == 2 and card.training["parameters"] == 236_206
+    assert card.graph is not None and "Conv2d of height 1" in card.graph
     assert read_card(onnx_path.with_suffix(".json")) == card
 
 

@@ -47,6 +47,9 @@ class ModelCard(BaseModel):
         :class:`weldgroove.model.encoding.EncodingConfig` as a dict.
     input, output : TensorSpec
         The ONNX graph's input (N, 3, 128) and output (N, 2K).
+    graph : str or None
+        How the ONNX graph lays out the trained network (cards written before this field: None,
+        a plain Conv1d export).
     training : dict
         Training command, arguments, data (path, size, generator config), epochs, wall time.
     metrics : dict or None
@@ -68,6 +71,7 @@ class ModelCard(BaseModel):
     input: TensorSpec
     output: TensorSpec
     output_units: str = "normalised: (p - frame centre) / encoding.scale_mm, [x1, z1, x2, z2, …]"
+    graph: str | None = None
     training: dict[str, Any]
     metrics: dict[str, Any] | None = None
     export_command: str | None = None

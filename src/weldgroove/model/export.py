@@ -27,6 +27,11 @@ from .train import BEST, CHECKPOINT, build_model, load_checkpoint, predict_norma
 
 INPUT_NAME = "x"
 OUTPUT_NAME = "y"
+GRAPH = (
+    "GrooveCNN (Table I) in eval mode as exported by InferenceGraph: each Conv1d with its "
+    "BatchNorm1d folded in as a Conv2d of height 1 (input unsqueezed to (N, C, 1, L)), "
+    "max-pooling as MaxPool2d (1, 2); the same function to float32 rounding"
+)
 
 
 class InferenceGraph(torch.nn.Module):
@@ -180,6 +185,7 @@ def export_run(
         encoding=enc.to_dict(),
         input=TensorSpec(name=INPUT_NAME, shape=[None, enc.in_channels, enc.length]),
         output=TensorSpec(name=OUTPUT_NAME, shape=[None, 2 * k]),
+        graph=GRAPH,
         training={
             "command": args.get("command", ""),
             "args": args,
