@@ -135,3 +135,21 @@ def test_init_from_keeps_the_parents_validation_split(tmp_path, data):
         progress=False,
     )
     assert load_checkpoint(tmp_path / "explicit" / "checkpoint.pt")["args"]["split_seed"] == 3
+
+
+def test_init_from_another_part_of_the_same_file_warns(tmp_path, data, capsys):
+    train(_args(tmp_path, "parent", 1, seed=0), data=data, progress=False)
+    part = TrainingData(
+        data.profiles[:300],
+        data.labels[:300],
+        "vgroove",
+        NAMES,
+        {"path": "synthetic V-grooves", "n_profiles": 300},
+    )
+    train(
+        _args(tmp_path, "part", 1, seed=5, init_from=str(tmp_path / "parent")),
+        data=part,
+        progress=False,
+    )
+    assert "another part of this file" in capsys.readouterr().err
+    assert load_checkpoint(tmp_path / "part" / "checkpoint.pt")["args"]["split_seed"] == 5

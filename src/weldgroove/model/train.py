@@ -299,6 +299,14 @@ def same_dataset(a: dict[str, Any], b: dict[str, Any]) -> bool:
     return same_path and a.get("n_profiles") == b.get("n_profiles")
 
 
+def _same_file(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two sources come from the same file, whatever part of it each read."""
+    if a.get("created") is not None and b.get("created") is not None:
+        return a.get("created") == b.get("created") and a.get("config") == b.get("config")
+    pa, pb = a.get("path"), b.get("path")
+    return pa is not None and pb is not None and Path(pa).resolve() == Path(pb).resolve()
+
+
 def _split_seed(ckpt: dict[str, Any]) -> int:
     """The validation split's seed of a checkpoint (runs before ``split_seed``: their seed)."""
     saved = ckpt["args"].get("split_seed")
@@ -394,6 +402,14 @@ def train(
                     "validation set may be profiles the parent trained on",
                     soft_wrap=True,
                 )
+        elif parent is not None and _same_file(parent["data"], data.source):
+            console.print(
+                f"[yellow]warning:[/] {args.init_from} was trained on another part of this file "
+                f"({parent['data'].get('n_profiles')} profiles, this run "
+                f"{data.source.get('n_profiles')}): part of this run's validation set may be "
+                "profiles the parent trained on",
+                soft_wrap=True,
+            )
     train_idx, val_idx = split_indices(len(data), args.val_fraction, args.split_seed)
     from ..grooves import get_groove
 
