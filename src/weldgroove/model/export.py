@@ -38,11 +38,12 @@ class InferenceGraph(torch.nn.Module):
     """The graph that export writes: ``model`` (eval mode) with each Conv1d + BatchNorm1d folded
     into one Conv2d of height 1, and max-pooling as a (1, 2) MaxPool2d.
 
-    The same function as :class:`GrooveCNN` in eval mode, to float32 rounding (tested), and the
-    same parameters once batch norm is folded; only the layout changes. onnxruntime's CPU provider
-    runs 2-D convolutions in its blocked NCHWc kernels and 1-D ones by a generic im2col path: on
-    the project's 2-core x86_64 VM the 2-D graph ran the batch of 256 about twice as fast on one
-    thread (36 700 vs 17 900 profiles/s) and batch 1 in 0.041 vs 0.073 ms (docs/model.md).
+    The same function as :class:`GrooveCNN` in eval mode, to float32 rounding (tested); only the
+    layout changes. onnxruntime's CPU provider rewrites these 2-D convolutions and poolings into
+    its blocked NCHWc kernels, while it runs the 1-D ones as plain ``FusedConv`` nodes (seen in
+    the sessions' optimised graphs): on the project's 2-core x86_64 VM the 2-D graph runs a batch
+    of 256 about twice as fast on one thread, and batch 1 in 0.040 instead of 0.071 ms
+    (docs/model.md).
     """
 
     def __init__(self, model: GrooveCNN) -> None:
