@@ -286,21 +286,16 @@ def build_model(ckpt: dict[str, Any]) -> GrooveCNN:
 
 
 def same_dataset(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether two ``TrainingData.source`` records describe the same data: the same file contents
-    (creation time, generator config, profile counts, label source), wherever the file lies now;
-    by resolved path for sources without a creation time."""
-    keys = ("created", "n_profiles", "n_in_file_read", "labels", "config")
-    if a.get("created") is not None and b.get("created") is not None:
-        return all(a.get(k) == b.get(k) for k in keys)
-    pa, pb = a.get("path"), b.get("path")
-    if pa is None or pb is None:
-        return False
-    same_path = Path(pa).resolve() == Path(pb).resolve()
-    return same_path and a.get("n_profiles") == b.get("n_profiles")
+    """Whether two ``TrainingData.source`` records describe the same data: the same file (see
+    :func:`_same_file`) read whole the same way (profile counts, label source)."""
+    keys = ("n_profiles", "n_in_file_read", "labels")
+    return _same_file(a, b) and all(a.get(k) == b.get(k) for k in keys)
 
 
 def _same_file(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether two sources come from the same file, whatever part of it each read."""
+    """Whether two sources come from the same file, whatever part of it each read: the same
+    contents (creation time and generator config) wherever it lies now, or, for sources without
+    a creation time, the same resolved path."""
     if a.get("created") is not None and b.get("created") is not None:
         return a.get("created") == b.get("created") and a.get("config") == b.get("config")
     pa, pb = a.get("path"), b.get("path")
