@@ -308,6 +308,41 @@ def _split_seed(ckpt: dict[str, Any]) -> int:
     return int(ckpt["args"]["seed"] if saved is None else saved)
 
 
+def _default_split_seed(
+    args: TrainArgs, parent: dict[str, Any] | None, source: dict[str, Any], console: Any
+) -> int:
+    """The validation split's seed when none was given: the parent's on the same dataset (so that
+    the run validates on profiles its parent never trained on), else the run's own ``seed``;
+    warns where part of the validation set may still be the parent's training profiles."""
+    if parent is None:
+        return args.seed
+    if same_dataset(parent["data"], source):
+        seed = _split_seed(parent)
+        if float(parent["args"].get("val_fraction", args.val_fraction)) == args.val_fraction:
+            console.print(
+                f"validation split of {args.init_from} kept (split seed {seed}): "
+                "this run validates on profiles its parent never trained on",
+                soft_wrap=True,
+            )
+        else:
+            console.print(
+                f"[yellow]warning:[/] --val-fraction {args.val_fraction} differs from the "
+                f"parent's {parent['args'].get('val_fraction')}: part of this run's "
+                "validation set may be profiles the parent trained on",
+                soft_wrap=True,
+            )
+        return seed
+    if _same_file(parent["data"], source):
+        console.print(
+            f"[yellow]warning:[/] {args.init_from} was trained on another part of this file "
+            f"({parent['data'].get('n_profiles')} profiles, this run "
+            f"{source.get('n_profiles')}): part of this run's validation set may be "
+            "profiles the parent trained on",
+            soft_wrap=True,
+        )
+    return args.seed
+
+
 def train(
     args: TrainArgs,
     data: TrainingData | None = None,
@@ -381,30 +416,7 @@ def train(
     if data is None:
         data = load_training_data(args.data, args.labels, args.max_profiles)  # type: ignore[arg-type]
     if args.split_seed is None:
-        args.split_seed = args.seed
-        if parent is not None and same_dataset(parent["data"], data.source):
-            args.split_seed = _split_seed(parent)
-            if float(parent["args"].get("val_fraction", args.val_fraction)) == args.val_fraction:
-                console.print(
-                    f"validation split of {args.init_from} kept (split seed {args.split_seed}): "
-                    "this run validates on profiles its parent never trained on",
-                    soft_wrap=True,
-                )
-            else:
-                console.print(
-                    f"[yellow]warning:[/] --val-fraction {args.val_fraction} differs from the "
-                    f"parent's {parent['args'].get('val_fraction')}: part of this run's "
-                    "validation set may be profiles the parent trained on",
-                    soft_wrap=True,
-                )
-        elif parent is not None and _same_file(parent["data"], data.source):
-            console.print(
-                f"[yellow]warning:[/] {args.init_from} was trained on another part of this file "
-                f"({parent['data'].get('n_profiles')} profiles, this run "
-                f"{data.source.get('n_profiles')}): part of this run's validation set may be "
-                "profiles the parent trained on",
-                soft_wrap=True,
-            )
+        args.split_seed = _default_split_seed(args, parent, data.source, console)
     train_idx, val_idx = split_indices(len(data), args.val_fraction, args.split_seed)
     from ..grooves import get_groove
 
