@@ -180,3 +180,31 @@ def test_reflection_ranges_refuse_unknown_or_reversed_fields():
         load_config("train", overrides={"reflection_ranges": {"selection": [0, 1]}})
     with pytest.raises(ConfigError, match="high < low"):
         load_config("train", overrides={"reflection_ranges": {"ghost_gain": [3.0, 1.0]}})
+
+
+def test_robust_noise_config_spans_default_to_heavy_reflection():
+    """configs/noise/robust.yaml (the training data of the shipped T-joint model's last stage)
+    draws each noise field from a range that holds both the calibrated default and the
+    heavy-reflection preset, except the bead glow, which stays at train.yaml's range."""
+    from importlib import resources
+
+    from weldgroove.simulate.generate import scene_reflection
+    from weldgroove.simulate.noise import PRESETS
+
+    path = resources.files("weldgroove").joinpath("configs", "noise", "robust.yaml")
+    cfg = load_config("train", config_file=str(path))
+    train = load_config("train")
+    default, heavy = PRESETS["default"], PRESETS["heavy-reflection"]
+    ranges = cfg.reflection_ranges
+    assert ranges["bead_glow_mm"] == train.reflection_ranges["bead_glow_mm"] == (0.0, 0.2)
+    for name, (lo, hi) in ranges.items():
+        if name == "bead_glow_mm":
+            continue
+        for preset in (default, heavy):
+            assert lo <= getattr(preset, name) <= hi, (name, preset)
+    # every field the heavy preset changes is drawn, except the glow
+    changed = {k for k, v in heavy.model_dump().items() if v != getattr(default, k)}
+    assert changed - {"bead_glow_mm"} <= set(ranges)
+    draws = [scene_reflection(cfg, np.random.default_rng(s)) for s in range(40)]
+    ghost = np.array([d.ghost_gain for d in draws])
+    assert ghost.max() > heavy.ghost_gain * 0.9 and ghost.min() < default.ghost_gain

@@ -29,7 +29,11 @@ def simulate(
     distribution: str = typer.Option(
         "train", "--distribution", help="train | test (configs/*.yaml)."
     ),
-    config: Path | None = typer.Option(None, "--config", help="YAML merged over the distribution."),
+    config: str | None = typer.Option(
+        None,
+        "--config",
+        help="YAML merged over the distribution: a file, or a shipped one by name (robust).",
+    ),
     preset: str | None = typer.Option(
         None, "--preset", help="Noise preset, e.g. heavy-reflection."
     ),

@@ -24,6 +24,8 @@ __all__ = [
     "GeneratorConfig",
     "TJointDistribution",
     "VGrooveDistribution",
+    "builtin_configs",
+    "builtin_distributions",
     "load_config",
 ]
 
@@ -213,14 +215,39 @@ def builtin_distributions() -> list[str]:
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
 
 
+def builtin_configs() -> list[str]:
+    """Names of the YAML files shipped in ``weldgroove/configs/noise`` that ``--config`` takes by
+    name (``robust``: the noise model drawn from the calibrated default to beyond the
+    ``heavy-reflection`` preset)."""
+    files = resources.files("weldgroove").joinpath("configs", "noise")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
+
+
+def _config_text(config_file: str | Path) -> tuple[str, str]:
+    """The text of a user config: a file, or else the name of a shipped one."""
+    p = Path(config_file)
+    if p.is_file():
+        return p.read_text(), str(p)
+    name = str(config_file)
+    if name in builtin_configs():
+        return (
+            resources.files("weldgroove").joinpath("configs", "noise", f"{name}.yaml").read_text(),
+            f"configs/noise/{name}.yaml",
+        )
+    raise ConfigError(
+        f"{p}: config file not found (nor a shipped config; shipped: {', '.join(builtin_configs())})"
+    )
+
+
 def load_config(
     distribution: str = "train",
     config_file: str | Path | None = None,
     preset: str | None = None,
     overrides: dict | None = None,
 ) -> GeneratorConfig:
-    """The generator config: a named distribution, then a user YAML, then a noise preset, then
-    explicit overrides (each merged over the previous).
+    """The generator config: a named distribution, then a user YAML (a file, or the name of one
+    in :func:`builtin_configs`), then a noise preset, then explicit overrides (each merged over
+    the previous).
 
     Raises
     ------
@@ -234,10 +261,8 @@ def load_config(
     text = resources.files("weldgroove").joinpath("configs", f"{distribution}.yaml").read_text()
     data = _read_yaml(text, f"configs/{distribution}.yaml")
     if config_file is not None:
-        p = Path(config_file)
-        if not p.is_file():
-            raise ConfigError(f"{p}: config file not found")
-        data = _deep_merge(data, _read_yaml(p.read_text(), str(p)))
+        text, where = _config_text(config_file)
+        data = _deep_merge(data, _read_yaml(text, where))
     if preset is not None:
         if preset not in PRESETS:
             raise ConfigError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
