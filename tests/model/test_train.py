@@ -9,7 +9,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from weldgroove.model.data import TrainingData, split_indices  # noqa: E402
+from weldgroove.model.data import TrainingData, split_indices, split_parts  # noqa: E402
 from weldgroove.model.train import (  # noqa: E402
     TrainArgs,
     euclidean_loss,
@@ -153,3 +153,41 @@ def test_init_from_another_part_of_the_same_file_warns(tmp_path, data, capsys):
     )
     assert "another part of this file" in capsys.readouterr().err
     assert load_checkpoint(tmp_path / "part" / "checkpoint.pt")["args"]["split_seed"] == 5
+
+
+def test_split_of_stacked_files_is_each_files_own_split():
+    train_idx, val_idx = split_parts((300, 100), 0.1, [2, 7])
+    t0, v0 = split_indices(300, 0.1, 2)
+    t1, v1 = split_indices(100, 0.1, 7)
+    np.testing.assert_array_equal(val_idx, np.concatenate([v0, v1 + 300]))
+    np.testing.assert_array_equal(train_idx, np.concatenate([t0, t1 + 300]))
+    # one file: exactly split_indices
+    for a, b in zip(split_parts((400,), 0.1, [5]), split_indices(400, 0.1, 5), strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="one split seed per file"):
+        split_parts((300, 100), 0.1, [2])
+
+
+def test_init_from_keeps_the_split_of_each_file_the_parent_read(tmp_path, data):
+    # Parent on file A (seed 0); child on A and B (seed 5): A keeps split seed 0, B gets 5, and
+    # A's validation profiles are the parent's.
+    src_a = dict(data.source, labels="geometric", n_in_file_read=400)
+    src_b = {"path": "grooves B", "n_profiles": 400, "n_in_file_read": 400, "labels": "geometric"}
+    stacked = TrainingData(
+        np.concatenate([data.profiles, data.profiles]),
+        np.concatenate([data.labels, data.labels]),
+        "vgroove",
+        NAMES,
+        {"path": ["synthetic V-grooves", "grooves B"], "n_profiles": 800, "files": [src_a, src_b]},
+        parts=(400, 400),
+    )
+    parent_a = TrainingData(data.profiles, data.labels, "vgroove", NAMES, src_a)
+    train(_args(tmp_path, "parent-a", 1, seed=0), data=parent_a, progress=False)
+    train(
+        _args(tmp_path, "child", 1, seed=5, init_from=str(tmp_path / "parent-a")),
+        data=stacked,
+        progress=False,
+    )
+    ckpt = load_checkpoint(tmp_path / "child" / "checkpoint.pt")
+    assert ckpt["args"]["split_seed"] == [0, 5]
+    assert ckpt["data"]["n_val"] == 80

@@ -52,7 +52,11 @@ def _command_line(ctx: typer.Context) -> str:
 
 def train(
     ctx: typer.Context,
-    data: Path = typer.Option(..., "--data", help="Training dataset (HDF5, schema v1)."),
+    data: list[Path] = typer.Option(
+        ...,
+        "--data",
+        help="Training dataset (HDF5, schema v1); repeat it to train on several files together.",
+    ),
     out: Path = typer.Option(..., "--out", help="Run directory (checkpoints, log.csv)."),
     epochs: int = typer.Option(..., "--epochs", min=1, help="Number of epochs."),
     labels: Labels = typer.Option(Labels.geometric, "--labels", help="Label source."),
@@ -62,11 +66,11 @@ def train(
         None, "--lr-step", min=1, help="Halve the LR every N epochs (default: epochs / 6)."
     ),
     seed: int = typer.Option(0, "--seed"),
-    split_seed: int | None = typer.Option(
+    split_seed: list[int] | None = typer.Option(
         None,
         "--split-seed",
-        help="Seed of the validation split (default: the parent's with --init-from on the same "
-        "data, else --seed).",
+        help="Seed of the validation split, or one per --data file (default, per file: the "
+        "parent's with --init-from on the same file, else --seed).",
     ),
     workers: int = typer.Option(0, "--workers", min=0, help="Loader processes for augmentation."),
     threads: int = typer.Option(2, "--threads", min=1, help="torch intra-op threads."),
@@ -84,7 +88,7 @@ def train(
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
-    """Train the Table I network on a dataset file.
+    """Train the Table I network on a dataset file (or several: repeat --data).
 
     Example: weldgroove train --data data/tjoint-train.h5 --out runs/tjoint-v1 --epochs 120
     """
@@ -92,12 +96,14 @@ def train(
         from ..model.train import TrainArgs
         from ..model.train import train as run_training
 
-        if not resume and not data.exists():
-            raise UserError(f"no dataset file {data}")
+        if not resume:
+            for path in data:
+                if not path.exists():
+                    raise UserError(f"no dataset file {path}")
         augmentation = _augmentation(augment_config) if augment_config else {}
         try:
             args = TrainArgs(
-                data=str(data),
+                data=[str(p) for p in data],
                 out=str(out),
                 epochs=epochs,
                 labels=labels.value,
@@ -113,7 +119,7 @@ def train(
                 augmentation=augmentation,
                 resume=resume,
                 init_from=str(init_from) if init_from else None,
-                split_seed=split_seed,
+                split_seed=list(split_seed) if split_seed else None,
                 command=_command_line(ctx),
             )
             result = run_training(args, progress=progress)

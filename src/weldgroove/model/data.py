@@ -7,6 +7,7 @@ Datasets are HDF5 files of schema version 1 (DESIGN.md), read with
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -34,7 +35,11 @@ class TrainingData:
         Names of the K points.
     source : dict
         What the data is, for checkpoints and model cards: path, label source, sizes, the
-        generator config, the package version that made it.
+        generator config, the package version that made it. Data read from several files holds
+        one such record per file under ``files`` (and the list of paths under ``path``).
+    parts : tuple of int, optional
+        Profiles from each file, in order (they are stacked in that order); default: one file.
+        The validation split is drawn per file (:func:`split_parts`).
     """
 
     profiles: np.ndarray
@@ -42,9 +47,19 @@ class TrainingData:
     groove_type: str
     point_names: tuple[str, ...]
     source: dict[str, Any] = field(default_factory=dict)
+    parts: tuple[int, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.parts is not None and sum(self.parts) != len(self.profiles):
+            raise ValueError(f"parts {self.parts} do not add up to {len(self.profiles)} profiles")
 
     def __len__(self) -> int:
         return len(self.profiles)
+
+    @property
+    def part_sizes(self) -> tuple[int, ...]:
+        """Profiles from each file (one entry for data from one file)."""
+        return self.parts if self.parts is not None else (len(self.profiles),)
 
 
 def plain(obj: Any) -> Any:
@@ -68,35 +83,87 @@ def _json_default(o: Any) -> Any:
 
 
 def load_training_data(
-    path: str | Path,
+    path: str | Path | Sequence[str | Path],
     labels: LabelSource = "geometric",
     max_profiles: int | None = None,
 ) -> TrainingData:
-    """Read profiles and labels from a dataset file.
+    """Read profiles and labels from one dataset file, or several stacked in order.
 
     Parameters
     ----------
-    path : str or Path
-        HDF5 dataset file (schema version 1).
+    path : str or Path, or a sequence of them
+        HDF5 dataset file(s) (schema version 1). Several files must hold the same groove type,
+        point names and points per profile.
     labels : {"geometric", "derivative"}
         ``features`` (geometric ground truth) or ``features_derivative`` (the paper's
         second-derivative labels on the ideal profile).
     max_profiles : int, optional
-        Use only the first this many profiles.
+        Use only the first this many profiles of each file.
 
     Returns
     -------
     TrainingData
         Profiles whose labels are all finite (others are dropped and counted in
-        ``source["dropped_nonfinite_labels"]``).
+        ``source["dropped_nonfinite_labels"]``); from several files, ``parts`` holds each
+        file's count and ``source["files"]`` each file's record.
 
     Raises
     ------
     weldgroove.io.dataset.DatasetError
         For a missing, truncated or wrong-schema file.
     ValueError
-        For an unknown label source, or a file without the requested labels.
+        For an unknown label source, a file without the requested labels, or files that do not
+        go together.
     """
+    if isinstance(path, (str, Path)):
+        return _load_one(path, labels, max_profiles)
+    paths = list(path)
+    if not paths:
+        raise ValueError("no dataset file given")
+    if len(paths) == 1:
+        return _load_one(paths[0], labels, max_profiles)
+    sets = [_load_one(p, labels, max_profiles) for p in paths]
+    first = sets[0]
+    for p, d in zip(paths[1:], sets[1:], strict=True):
+        mine = (d.groove_type, d.point_names, d.profiles.shape[1])
+        theirs = (first.groove_type, first.point_names, first.profiles.shape[1])
+        if mine != theirs:
+            raise ValueError(
+                f"{p}: groove type, point names and points per profile {mine} differ from "
+                f"{paths[0]}'s {theirs}: these files cannot be trained on together"
+            )
+    files = [d.source for d in sets]
+    source = {
+        "path": [str(p) for p in paths],
+        "labels": labels,
+        "n_profiles": sum(len(d) for d in sets),
+        "n_in_file_read": sum(f["n_in_file_read"] for f in files),
+        "dropped_nonfinite_labels": sum(f["dropped_nonfinite_labels"] for f in files),
+        "points_per_profile": first.source["points_per_profile"],
+        "groove_type": first.groove_type,
+        "files": files,
+    }
+    return TrainingData(
+        profiles=np.concatenate([d.profiles for d in sets]),
+        labels=np.concatenate([d.labels for d in sets]),
+        groove_type=first.groove_type,
+        point_names=first.point_names,
+        source=plain(source),
+        parts=tuple(len(d) for d in sets),
+    )
+
+
+def source_files(source: dict[str, Any]) -> list[dict[str, Any]]:
+    """The per-file records of a ``TrainingData.source`` (itself, for data from one file)."""
+    return list(source["files"]) if "files" in source else [source]
+
+
+def _load_one(
+    path: str | Path,
+    labels: LabelSource = "geometric",
+    max_profiles: int | None = None,
+) -> TrainingData:
+    """One file of :func:`load_training_data`."""
     from ..io.dataset import load_dataset
 
     if labels not in LABEL_FIELDS:
@@ -162,3 +229,28 @@ def split_indices(n: int, val_fraction: float, seed: int) -> tuple[np.ndarray, n
     perm = np.random.default_rng([seed, 0x5EED]).permutation(n)
     n_val = min(n - 1, max(1, round(n * val_fraction)))
     return np.sort(perm[n_val:]), np.sort(perm[:n_val])
+
+
+def split_parts(
+    parts: Sequence[int], val_fraction: float, seeds: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`split_indices` per file of stacked data, one seed per file.
+
+    Each file's validation profiles depend only on its size, ``val_fraction`` and its seed, so a
+    run on several files validates on the same profiles of a file as a run on that file alone
+    with the same seed. One part gives exactly :func:`split_indices`.
+
+    Returns
+    -------
+    train, val : ndarray of int
+        Sorted, disjoint indices into the stacked data whose union is ``range(sum(parts))``.
+    """
+    if len(seeds) != len(parts):
+        raise ValueError(f"need one split seed per file: {len(parts)} files, {len(seeds)} seeds")
+    train, val, offset = [], [], 0
+    for n, seed in zip(parts, seeds, strict=True):
+        t, v = split_indices(int(n), val_fraction, int(seed))
+        train.append(t + offset)
+        val.append(v + offset)
+        offset += int(n)
+    return np.concatenate(train), np.concatenate(val)

@@ -195,7 +195,7 @@ def export_run(
             "checkpoint": which,
             "epochs_run": _epochs_run(run, ckpt),
             "parent": ckpt.get("parent"),
-            "data_command": simulate_command(ckpt["data"]),
+            "data_command": _data_command(ckpt["data"]),
             "best_epoch": int(ckpt["best_epoch"]),
             "best_val_mean_mm": float(ckpt["best_val_mm"]),
             "val_at_checkpoint": ckpt.get("val"),
@@ -255,8 +255,17 @@ def export_run(
 
 def simulate_command(source: dict[str, Any]) -> str | None:
     """The ``weldgroove simulate`` command that remakes a dataset, from the generator config the
-    file stores (worker count left out: it does not change the data). None if the config lacks
-    the keys (a dataset not made by the ray-cast simulator's CLI)."""
+    file stores (worker count left out: it does not change the data).
+
+    The command names the distribution and, where the stored config is not the distribution's
+    own, the shipped ``--config`` (:func:`weldgroove.simulate.config.builtin_configs`) or noise
+    ``--preset`` that gives it, checked against today's files. None when no such command gives
+    the stored config (a dataset made with a user's YAML, or with an older version of the
+    distribution; the card's ``config`` holds it whole) or the record lacks the keys.
+    """
+    from ..simulate.config import ConfigError, builtin_configs, load_config
+    from ..simulate.noise import PRESETS
+
     cfg = source.get("config") or {}
     gen = cfg.get("generator") or {}
     try:
@@ -266,11 +275,28 @@ def simulate_command(source: dict[str, Any]) -> str | None:
             f"--n {int(cfg['n'])}",
             f"--distribution {gen['distribution']}",
             f"--seed {int(cfg['seed'])}",
-            f"--out {source['path']}",
         ]
-    except (KeyError, TypeError, ValueError):
+        if cfg.get("mode", "random") != "random":
+            return None  # whole-joint scans: --scan and its sector are not in the record
+        overrides = {"groove": gen["groove"]}
+        for extra, kwargs in [
+            ([], {}),
+            *[([f"--config {c}"], {"config_file": c}) for c in builtin_configs()],
+            *[([f"--preset {p}"], {"preset": p}) for p in PRESETS if p != "default"],
+        ]:
+            made = load_config(gen["distribution"], overrides=overrides, **kwargs)
+            if made.to_json_dict() == gen:
+                return " ".join([*words, *extra, f"--out {source['path']}"])
+    except (KeyError, TypeError, ValueError, ConfigError):
         return None
-    return " ".join(words)
+    return None
+
+
+def _data_command(source: dict[str, Any]) -> str | list[str | None] | None:
+    """:func:`simulate_command` of the training data: one command, or one per file."""
+    if "files" not in source:
+        return simulate_command(source)
+    return [simulate_command(f) for f in source["files"]]
 
 
 def _epochs_run(run: str | Path, ckpt: dict[str, Any]) -> int:
@@ -301,9 +327,13 @@ def card_summary(card: ModelCard) -> dict[str, Any]:
         "groove_type": card.groove_type,
         "points": ", ".join(card.point_names),
         "onnx": f"{card.onnx_file} ({card.onnx_bytes} bytes, sha256 {card.onnx_sha256[:12]}…)",
-        "training data": card.training.get("data", {}).get("path"),
+        "training data": _paths(card.training.get("data", {}).get("path")),
         "profiles": card.training.get("data", {}).get("n_profiles"),
         "epochs": card.training.get("epochs_run"),
         "inner mean (mm)": m.get("inner_mean_mm"),
         "all mean (mm)": m.get("all_mean_mm"),
     }
+
+
+def _paths(path: str | list[str] | None) -> str | None:
+    return " + ".join(path) if isinstance(path, list) else path

@@ -37,7 +37,7 @@ from torch import nn
 from .. import __version__
 from .augment import AugmentConfig
 from .augment import augment as augment_batch
-from .data import LABEL_FIELDS, TrainingData, load_training_data, plain, split_indices
+from .data import LABEL_FIELDS, TrainingData, load_training_data, plain, source_files, split_parts
 from .encoding import EncodingConfig, encode, encode_points
 from .network import GrooveCNN
 
@@ -53,8 +53,9 @@ class TrainArgs:
 
     Parameters
     ----------
-    data : str
-        HDF5 dataset file (schema version 1).
+    data : str or list of str
+        HDF5 dataset file (schema version 1), or several, trained on together (stacked in order;
+        the validation split is drawn per file).
     out : str
         Run directory (created).
     epochs : int
@@ -70,10 +71,11 @@ class TrainArgs:
     seed : int
         Seed of the initial weights and the augmentation, and of the validation split unless
         ``split_seed`` says otherwise.
-    split_seed : int or None
-        Seed of the validation split. Default: the parent's split seed when ``init_from`` names a
-        run on the same dataset (so that the validation profiles are ones the parent never
-        trained on either), else ``seed``. Resolved before the run starts and saved with it.
+    split_seed : int, list of int, or None
+        Seed of the validation split, or one per data file. Default, per file: the parent's split
+        seed of that file when ``init_from`` names a run that read the same file whole (so that
+        the validation profiles are ones the parent never trained on either), else ``seed``.
+        Resolved before the run starts and saved with it.
     workers : int
         DataLoader worker processes that augment and encode batches (0: in the main process).
     threads : int
@@ -81,7 +83,7 @@ class TrainArgs:
     val_fraction : float
         Fraction of profiles held out for validation.
     max_profiles : int or None
-        Use only the first this many profiles of the file.
+        Use only the first this many profiles of each file.
     augment : bool
         Augment training batches on the fly.
     resume : bool
@@ -95,7 +97,7 @@ class TrainArgs:
         :class:`EncodingConfig` and :class:`AugmentConfig` fields (defaults if empty).
     """
 
-    data: str
+    data: str | list[str]
     out: str
     epochs: int
     labels: str = "geometric"
@@ -110,12 +112,24 @@ class TrainArgs:
     augment: bool = True
     resume: bool = False
     init_from: str | None = None
-    split_seed: int | None = None
+    split_seed: int | list[int] | None = None
     command: str = ""
     encoding: dict[str, Any] = field(default_factory=dict)
     augmentation: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if isinstance(self.data, (list, tuple)):
+            if not self.data:
+                raise ValueError("data: no dataset file given")
+            self.data = [str(d) for d in self.data] if len(self.data) > 1 else str(self.data[0])
+        if isinstance(self.split_seed, (list, tuple)):
+            seeds = [int(v) for v in self.split_seed]
+            n_files = len(self.data) if isinstance(self.data, list) else 1
+            if len(seeds) not in (1, n_files):
+                raise ValueError(
+                    f"split_seed: give one seed, or one per data file ({n_files}), got {seeds}"
+                )
+            self.split_seed = seeds if len(seeds) > 1 else seeds[0]
         if self.epochs < 1:
             raise ValueError(f"epochs must be at least 1, got {self.epochs}")
         if self.batch_size < 2:
@@ -286,42 +300,74 @@ def build_model(ckpt: dict[str, Any]) -> GrooveCNN:
 
 
 def same_dataset(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether two ``TrainingData.source`` records describe the same data: the same file (see
-    :func:`_same_file`) read whole the same way (profile counts, label source)."""
-    keys = ("n_profiles", "n_in_file_read", "labels")
-    return _same_file(a, b) and all(a.get(k) == b.get(k) for k in keys)
+    """Whether two ``TrainingData.source`` records describe the same data: the same files (see
+    :func:`_same_file`) in the same order, each read whole the same way (profile counts, label
+    source)."""
+    fa, fb = source_files(a), source_files(b)
+    return len(fa) == len(fb) and all(_same_read(x, y) for x, y in zip(fa, fb, strict=True))
+
+
+_READ_KEYS = ("n_profiles", "n_in_file_read", "labels")
+
+
+def _same_read(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Two one-file records: the same file, read whole the same way."""
+    return _same_file(a, b) and all(a.get(k) == b.get(k) for k in _READ_KEYS)
 
 
 def _same_file(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether two sources come from the same file, whatever part of it each read: the same
-    contents (creation time and generator config) wherever it lies now, or, for sources without
-    a creation time, the same resolved path."""
+    """Whether two one-file sources come from the same file, whatever part of it each read: the
+    same contents (creation time and generator config) wherever it lies now, or, for sources
+    without a creation time, the same resolved path."""
     if a.get("created") is not None and b.get("created") is not None:
         return a.get("created") == b.get("created") and a.get("config") == b.get("config")
     pa, pb = a.get("path"), b.get("path")
-    return pa is not None and pb is not None and Path(pa).resolve() == Path(pb).resolve()
+    if not isinstance(pa, str) or not isinstance(pb, str):
+        return False
+    return Path(pa).resolve() == Path(pb).resolve()
 
 
-def _split_seed(ckpt: dict[str, Any]) -> int:
-    """The validation split's seed of a checkpoint (runs before ``split_seed``: their seed)."""
+def _split_seeds(ckpt: dict[str, Any]) -> list[int]:
+    """The validation split's seed of each data file of a checkpoint (runs before
+    ``split_seed``: their seed)."""
     saved = ckpt["args"].get("split_seed")
-    return int(ckpt["args"]["seed"] if saved is None else saved)
+    n = len(source_files(ckpt["data"]))
+    if isinstance(saved, list):
+        return [int(v) for v in saved]
+    return [int(ckpt["args"]["seed"] if saved is None else saved)] * n
 
 
 def _default_split_seed(
     args: TrainArgs, parent: dict[str, Any] | None, source: dict[str, Any], console: Any
-) -> int:
-    """The validation split's seed when none was given: the parent's on the same dataset (so that
-    the run validates on profiles its parent never trained on), else the run's own ``seed``;
-    warns where part of the validation set may still be the parent's training profiles."""
+) -> int | list[int]:
+    """The validation split's seed of each file when none was given: the parent's for a file it
+    read whole too (so that the run validates on profiles its parent never trained on), else the
+    run's own ``seed``; warns where part of the validation set may still be the parent's
+    training profiles."""
+    files = source_files(source)
     if parent is None:
         return args.seed
-    if same_dataset(parent["data"], source):
-        seed = _split_seed(parent)
+    parent_files = source_files(parent["data"])
+    parent_seeds = _split_seeds(parent)
+    seeds, kept, parts = [], [], []
+    for f in files:
+        seed = args.seed
+        for pf, ps in zip(parent_files, parent_seeds, strict=True):
+            if _same_read(pf, f):
+                seed = ps
+                kept.append(f"{f.get('path')} (split seed {ps})")
+                break
+            if _same_file(pf, f):
+                parts.append((pf, f))
+                break
+        seeds.append(seed)
+    if kept:
         if float(parent["args"].get("val_fraction", args.val_fraction)) == args.val_fraction:
+            where = "" if len(files) == 1 else " of " + ", ".join(kept)
             console.print(
-                f"validation split of {args.init_from} kept (split seed {seed}): "
-                "this run validates on profiles its parent never trained on",
+                f"validation split of {args.init_from} kept{where}"
+                + (f" (split seed {seeds[0]})" if len(files) == 1 else "")
+                + ": this run validates on profiles its parent never trained on",
                 soft_wrap=True,
             )
         else:
@@ -331,16 +377,15 @@ def _default_split_seed(
                 "validation set may be profiles the parent trained on",
                 soft_wrap=True,
             )
-        return seed
-    if _same_file(parent["data"], source):
+    for pf, f in parts:
         console.print(
             f"[yellow]warning:[/] {args.init_from} was trained on another part of this file "
-            f"({parent['data'].get('n_profiles')} profiles, this run "
-            f"{source.get('n_profiles')}): part of this run's validation set may be "
-            "profiles the parent trained on",
+            f"{'' if len(files) == 1 else str(f.get('path')) + ' '}"
+            f"({pf.get('n_profiles')} profiles, this run {f.get('n_profiles')}): part of this "
+            "run's validation set may be profiles the parent trained on",
             soft_wrap=True,
         )
-    return args.seed
+    return seeds[0] if len(seeds) == 1 else seeds
 
 
 def train(
@@ -417,7 +462,14 @@ def train(
         data = load_training_data(args.data, args.labels, args.max_profiles)  # type: ignore[arg-type]
     if args.split_seed is None:
         args.split_seed = _default_split_seed(args, parent, data.source, console)
-    train_idx, val_idx = split_indices(len(data), args.val_fraction, args.split_seed)
+    parts = data.part_sizes
+    seeds = args.split_seed if isinstance(args.split_seed, list) else [args.split_seed] * len(parts)
+    if len(seeds) != len(parts):
+        raise ValueError(
+            f"--split-seed: {len(seeds)} seeds for {len(parts)} data files (give one, or one "
+            "per file)"
+        )
+    train_idx, val_idx = split_parts(parts, args.val_fraction, seeds)
     from ..grooves import get_groove
 
     groove = get_groove(data.groove_type)
