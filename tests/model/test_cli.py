@@ -253,3 +253,23 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
         app, [*base[:2], str(files / "x4"), *base[3:], *data[:2], "--data", str(files / "wide.h5")]
     )
     assert res.exit_code == 2 and "cannot be trained on together" in res.output
+
+
+def test_data_command_remakes_the_stored_config_or_is_none():
+    from weldgroove.model.export import simulate_command
+    from weldgroove.simulate.config import load_config
+
+    def source(**kwargs):
+        gen = load_config("train", overrides={"groove": "tjoint"}, **kwargs).to_json_dict()
+        return {"path": "d.h5", "config": {"generator": gen, "n": 50, "seed": 3, "mode": "random"}}
+
+    base = "weldgroove simulate --groove tjoint --n 50 --distribution train --seed 3"
+    assert simulate_command(source()) == f"{base} --out d.h5"
+    assert simulate_command(source(config_file="robust")) == f"{base} --config robust --out d.h5"
+    heavy = simulate_command(source(preset="heavy-reflection"))
+    assert heavy == f"{base} --preset heavy-reflection --out d.h5"
+    # A config no shipped file gives (a user's YAML, an older distribution): no command.
+    odd = source()
+    odd["config"]["generator"]["poses_per_scene"] = 3
+    assert simulate_command(odd) is None
+    assert simulate_command({"path": "d.h5"}) is None
