@@ -167,6 +167,9 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
     assert [f["n_profiles"] for f in src["files"]] == [300, 100]
     assert src["n_profiles"] == 400 and src["n_val"] == 30 + 10
     assert ckpt["args"]["data"] == src["path"] and ckpt["args"]["split_seed"] == 4
+    assert (
+        f"--data {files / 'train.h5'} --data {files / 'more.h5'} --out" in ckpt["args"]["command"]
+    )
     # The stacked data: the first file's profiles, then the second's.
     both = load_training_data(src["path"])
     np.testing.assert_array_equal(both.profiles[300:], p)

@@ -45,6 +45,9 @@ def _command_line(ctx: typer.Context) -> str:
                 words.append(param.opts[0] if value else param.secondary_opts[0])
             elif value:
                 words.append(param.opts[0])
+        elif isinstance(value, (list, tuple)):  # a repeated option: --data A --data B
+            for v in value:
+                words += [param.opts[0], str(v.value if isinstance(v, Enum) else v)]
         else:
             words += [param.opts[0], str(value)]
     return shlex.join(words)
