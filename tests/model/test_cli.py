@@ -23,7 +23,7 @@ from weldgroove.cli import app  # noqa: E402
 from weldgroove.sensor import ScannerSpec  # noqa: E402
 
 
-def _write(path, profiles, labels):
+def _write(path, profiles, labels, spec=None):
     n = len(profiles)
     meta = {
         "joint_id": np.zeros(n, np.int64),
@@ -36,7 +36,7 @@ def _write(path, profiles, labels):
         "backend": np.array(["profile2d"] * n),
     }
     with dataset.DatasetWriter(
-        path, "vgroove", ("P1", "P2", "P3", "P4", "P5"), ScannerSpec(), {"source": "test"}
+        path, "vgroove", ("P1", "P2", "P3", "P4", "P5"), spec or ScannerSpec(), {"source": "test"}
     ) as w:
         w.append(
             profiles=profiles,
@@ -154,14 +154,16 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
     from weldgroove.model.data import load_training_data
     from weldgroove.model.train import load_checkpoint
 
+    def train(out, *extra):
+        opts = ["--epochs", "1", "--batch-size", "32", "--threads", "1", "--no-progress"]
+        return CliRunner().invoke(app, ["train", "--out", str(files / out), *opts, *extra])
+
     p, lab = make_grooves(100, np.random.default_rng(23))
     _write(files / "more.h5", p, lab)
-    run = files / "run-two"
-    base = ["train", "--out", str(run), "--epochs", "1", "--batch-size", "32", "--threads", "1"]
     data = ["--data", str(files / "train.h5"), "--data", str(files / "more.h5")]
-    res = CliRunner().invoke(app, [*base, *data, "--seed", "4", "--no-progress"])
+    res = train("run-two", *data, "--seed", "4")
     assert res.exit_code == 0, res.output
-    ckpt = load_checkpoint(run / "checkpoint.pt")
+    ckpt = load_checkpoint(files / "run-two" / "checkpoint.pt")
     src = ckpt["data"]
     assert src["path"] == [str(files / "train.h5"), str(files / "more.h5")]
     assert [f["n_profiles"] for f in src["files"]] == [300, 100]
@@ -177,84 +179,26 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
 
     # A child on the same two files, initialised from a run on the first alone (split seed 2),
     # keeps that file's split and draws the new file's from its own seed.
-    solo = files / "run-solo"
-    one = ["--data", str(files / "train.h5"), "--seed", "2", "--no-progress"]
-    assert (
-        CliRunner()
-        .invoke(
-            app,
-            [
-                "train",
-                "--out",
-                str(solo),
-                "--epochs",
-                "1",
-                *one[:2],
-                "--batch-size",
-                "32",
-                "--threads",
-                "1",
-                *one[2:],
-            ],
-        )
-        .exit_code
-        == 0
-    )
-    child = files / "run-child"
-    res = CliRunner().invoke(
-        app,
-        [
-            "train",
-            "--out",
-            str(child),
-            "--epochs",
-            "1",
-            "--batch-size",
-            "32",
-            "--threads",
-            "1",
-            *data,
-            "--seed",
-            "7",
-            "--init-from",
-            str(solo),
-            "--no-progress",
-        ],
-    )
+    assert train("run-solo", *data[:2], "--seed", "2").exit_code == 0
+    res = train("run-child", *data, "--seed", "7", "--init-from", str(files / "run-solo"))
     assert res.exit_code == 0, res.output
-    assert load_checkpoint(child / "checkpoint.pt")["args"]["split_seed"] == [2, 7]
+    assert load_checkpoint(files / "run-child" / "checkpoint.pt")["args"]["split_seed"] == [2, 7]
     assert "kept of" in res.output
 
     # The card names each file; mismatched seeds and files are refused in one line.
     out = files / "models" / "two-v1.onnx"
-    assert CliRunner().invoke(app, ["export", str(run), "--out", str(out)]).exit_code == 0
+    assert (
+        CliRunner().invoke(app, ["export", str(files / "run-two"), "--out", str(out)]).exit_code
+        == 0
+    )
     card = json.loads(out.with_suffix(".json").read_text())
     assert len(card["training"]["data"]["files"]) == 2
     assert card["training"]["data_command"] == [None, None]  # not made by `weldgroove simulate`
-    res = CliRunner().invoke(
-        app, [*base[:2], str(files / "x3"), *base[3:], *data, *["--split-seed", "1"] * 3]
-    )
+    res = train("x3", *data, *["--split-seed", "1"] * 3)
     assert res.exit_code == 2 and "one per data file" in res.output
-    from weldgroove.sensor import ScannerSpec as Spec
-
-    q = np.zeros((10, 1024, 2), np.float32)
-    with dataset.DatasetWriter(
-        files / "wide.h5", "vgroove", ("P1", "P2", "P3", "P4", "P5"), Spec(n_points=1024), {}
-    ) as w:
-        meta = {k: np.zeros(10, np.int64) for k in ("joint_id", "section", "seed")}
-        meta.update({k: np.zeros(10) for k in ("phi_deg", "psi_deg", "root_width", "groove_angle")})
-        meta["backend"] = np.array(["test"] * 10)
-        w.append(
-            profiles=q,
-            ideal=q,
-            features=q[:, :5],
-            features_derivative=q[:, :5],
-            pose=np.broadcast_to(np.eye(4), (10, 4, 4)).copy(),
-            meta=meta,
-        )
-    res = CliRunner().invoke(
-        app, [*base[:2], str(files / "x4"), *base[3:], *data[:2], "--data", str(files / "wide.h5")]
-    )
+    wide, wide_lab = make_grooves(10, np.random.default_rng(24), m=1024)
+    _write(files / "wide.h5", wide, wide_lab, ScannerSpec(n_points=1024))
+    res = train("x4", *data[:2], "--data", str(files / "wide.h5"))
     assert res.exit_code == 2 and "cannot be trained on together" in res.output
 
 
