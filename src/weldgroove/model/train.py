@@ -299,19 +299,12 @@ def build_model(ckpt: dict[str, Any]) -> GrooveCNN:
     return model.eval()
 
 
-def same_dataset(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether two ``TrainingData.source`` records describe the same data: the same files (see
-    :func:`_same_file`) in the same order, each read whole the same way (profile counts, label
-    source)."""
-    fa, fb = source_files(a), source_files(b)
-    return len(fa) == len(fb) and all(_same_read(x, y) for x, y in zip(fa, fb, strict=True))
-
-
 _READ_KEYS = ("n_profiles", "n_in_file_read", "labels")
 
 
 def _same_read(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Two one-file records: the same file, read whole the same way."""
+    """Two one-file ``TrainingData.source`` records: the same file (see :func:`_same_file`), read
+    whole the same way (profile counts, label source)."""
     return _same_file(a, b) and all(a.get(k) == b.get(k) for k in _READ_KEYS)
 
 
