@@ -193,6 +193,9 @@ def test_robust_noise_config_spans_default_to_heavy_reflection():
 
     path = resources.files("weldgroove").joinpath("configs", "noise", "robust.yaml")
     cfg = load_config("train", config_file=str(path))
+    assert load_config("train", config_file="robust") == cfg  # a shipped config, by name
+    with pytest.raises(ConfigError, match="shipped: robust"):
+        load_config("train", config_file="robustt")
     train = load_config("train")
     default, heavy = PRESETS["default"], PRESETS["heavy-reflection"]
     ranges = cfg.reflection_ranges

@@ -209,18 +209,21 @@ def _read_yaml(text: str, where: str) -> dict:
     return data
 
 
+def _yaml_names(*folder: str) -> list[str]:
+    files = resources.files("weldgroove").joinpath("configs", *folder)
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
+
+
 def builtin_distributions() -> list[str]:
     """Names of the YAML distributions shipped in ``weldgroove/configs``."""
-    files = resources.files("weldgroove").joinpath("configs")
-    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
+    return _yaml_names()
 
 
 def builtin_configs() -> list[str]:
     """Names of the YAML files shipped in ``weldgroove/configs/noise`` that ``--config`` takes by
     name (``robust``: the noise model drawn from the calibrated default to beyond the
     ``heavy-reflection`` preset)."""
-    files = resources.files("weldgroove").joinpath("configs", "noise")
-    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
+    return _yaml_names("noise")
 
 
 def _config_text(config_file: str | Path) -> tuple[str, str]:
