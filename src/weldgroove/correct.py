@@ -220,9 +220,14 @@ class CorrectionParams:
             )
         if not (0 <= self.min_sin < 1):
             raise ValueError(f"CorrectionParams.min_sin must be in [0, 1), got {self.min_sin}")
+        # The kernel's parameter vector, built once per (frozen) instance: not a field, so
+        # equality, hashing and dataclasses.replace() are unaffected.
+        arr = self._build_array()
+        arr.flags.writeable = False
+        object.__setattr__(self, "_arr", arr)
 
     def _array(self) -> np.ndarray:
-        return _param_array(self)
+        return self._arr
 
     def _build_array(self) -> np.ndarray:
         return np.array(
@@ -261,13 +266,6 @@ class CorrectionParams:
             ],
             dtype=np.float64,
         )
-
-
-@functools.lru_cache(maxsize=64)
-def _param_array(params: CorrectionParams) -> np.ndarray:
-    a = params._build_array()
-    a.flags.writeable = False
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -363,7 +361,10 @@ class CorrectionResult:
     @property
     def shift_mm(self) -> np.ndarray:
         """Distance (K,) of each output point from the initial estimate, mm."""
-        return np.hypot(*(self.points - self.initial).T)
+        return _row_dist(
+            np.ascontiguousarray(self.points, dtype=np.float64),
+            np.ascontiguousarray(self.initial, dtype=np.float64),
+        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -1836,6 +1837,25 @@ def _correct_kernel(
 
 
 @njit(cache=True, nogil=True)
+def _row_dist(a, b):
+    """``np.hypot(*(a - b).T)`` for (K, 2) arrays."""
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = np.hypot(a[i, 0] - b[i, 0], a[i, 1] - b[i, 1])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _all_finite(a):
+    """``np.isfinite(a).all()`` for a (K, 2) array."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not np.isfinite(a[i, j]):
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def _smooth_share(x, z, tol):
     """Largest share of the points within ``tol`` of one robust line or one robust circle."""
     n = x.shape[0]
@@ -2181,19 +2201,18 @@ def _correct(
     p = np.asarray(profile, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 2:
         raise ValueError(f"profile must have shape (M, 2), got {p.shape}")
-    init = np.asarray(initial, dtype=np.float64)
+    # One compiled signature only: C-contiguous, writeable float64 (a read-only or strided input
+    # would otherwise trigger a fresh compilation of the kernel).
+    init = np.array(initial, dtype=np.float64, order="C")
     if init.shape != (groove.num_points, 2):
         raise ValueError(
             f"initial estimate must have shape ({groove.num_points}, 2) for groove type "
             f"{groove.name!r}, got {init.shape}"
         )
-    if not np.isfinite(init).all():
+    if not _all_finite(init):
         return _empty_result(p, init, groove, 6), None
     t = _tables(groove)
-    # One compiled signature only: C-contiguous, writeable float64 (a read-only or strided input
-    # would otherwise trigger a fresh compilation of the kernel).
     pc = p if (p.flags.c_contiguous and p.flags.writeable) else np.array(p, order="C")
-    init = np.array(init, dtype=np.float64, order="C")
     out = _run(pc, init, t, params, groove)
     if out is None:
         return _empty_result(p, init, groove, 7), None
@@ -2362,8 +2381,9 @@ def warmup() -> None:
         np.c_[np.linspace(-2, 9.9, 200), 250 + 0.5 * np.sin(np.linspace(0, np.pi, 200))],
         leg,
     ]
-    correct_corners(
+    res = correct_corners(
         prof, np.array([[-6, 240], [-2, 250], [4, 250.5], [10, 252], [20, 250.0]]), "tjoint"
     )
+    res.shift_mm  # noqa: B018 (compiles _row_dist)
     smooth_share(prof)
     _WARM = True

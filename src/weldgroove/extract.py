@@ -46,6 +46,7 @@ from numba import njit
 from .correct import (
     CorrectionParams,
     CorrectionResult,
+    _all_finite,
     correct_corners,
     correct_corners_retry,
     smooth_share,
@@ -318,7 +319,7 @@ def _bead_sagitta(corr: CorrectionResult, groove: GrooveType) -> float | None:
     rows = corr.points.tolist()  # Python floats: the same arithmetic as on numpy scalars
     (p2x, p2z), (p3x, p3z), (p4x, p4z) = rows[groove.inner[0]], rows[2], rows[groove.inner[1]]
     cx, cz = p4x - p2x, p4z - p2z
-    w = float(np.hypot(cx, cz))
+    w = math.hypot(cx, cz)
     r = radius
     if w == 0.0:
         return None
@@ -333,6 +334,15 @@ def _bead_sagitta(corr: CorrectionResult, groove: GrooveType) -> float | None:
         # may fuse the multiply-add), as the numpy form of this test always did.
         dot = float(np.array([dx, dz]) @ np.array([nx, nz]))
     return -e if dot > 0 else e
+
+
+def _argmax(values: list[float]) -> int:
+    """``numpy.argmax`` of a short list of floats: the first largest, or the first NaN."""
+    k = 0
+    for j, v in enumerate(values):
+        if v > values[k] or (v != v and values[k] == values[k]):
+            k = j
+    return k
 
 
 def decide_status(
@@ -374,15 +384,16 @@ def decide_status(
     rows = corr.points.tolist()  # Python floats: the same arithmetic, without numpy scalars
     (ax, az), (bx, bz), (cx, cz) = rows[0], rows[-1], rows[2]
     abx, abz = bx - ax, bz - az
-    L = float(np.hypot(abx, abz))
+    L = math.hypot(abx, abz)
     depth = abs(abx * (cz - az) - abz * (cx - ax)) / L if L > 0 else 0.0
     if depth < params.min_depth_mm:
         return Status.NO_GROOVE, (
             f"groove depth {depth:.2f} mm (P3 to the line P1–P5) is below {params.min_depth_mm} mm"
         )
     names = groove.point_names
-    if not corr.corrected.all():
-        kept = ", ".join(n for n, ok in zip(names, corr.corrected, strict=True) if not ok)
+    corrected = corr.corrected.tolist()
+    if not all(corrected):
+        kept = ", ".join(n for n, ok in zip(names, corrected, strict=True) if not ok)
         return Status.LOW_CONFIDENCE, f"{kept} kept from the CNN: too few points to fit"
     if groove.name == "tjoint" and corr.apex:
         return Status.LOW_CONFIDENCE, "no root bead found between the bevel and the leg"
@@ -416,11 +427,12 @@ def decide_status(
     g_max = params.correction.guard_max_mm
     seg = groove.segment_names
     b = seg.index("bead")
+    shift = corr.shift_mm.tolist()
     for s, end in ((seg[b - 1], 1), (seg[b + 1], 0)):
         g = corr.guard_mm.get(s, (0.0, 0.0))[end]
         if g >= g_max and not corr.apex:
             k = groove.inner[0] if end == 1 else groove.inner[1]
-            moved = float(corr.shift_mm[k])
+            moved = shift[k]
             if moved > params.max_extrapolated_shift_mm:
                 return Status.LOW_CONFIDENCE, (
                     f"segment {s} does not join its fit within {g_max} mm of {names[k]}, and the "
@@ -429,8 +441,9 @@ def decide_status(
                     "not confirmed"
                 )
     if corr.corner_gap_mm is not None:
+        gaps = corr.corner_gap_mm.tolist()
         for k in groove.inner:
-            gap = float(corr.corner_gap_mm[k])
+            gap = gaps[k]
             if gap > params.max_corner_gap_mm:
                 return Status.LOW_CONFIDENCE, (
                     f"{names[k]} lies {gap:.2f} mm from the nearest point (> "
@@ -445,9 +458,10 @@ def decide_status(
                 f"bead fit is {kind} by {abs(sag):.2f} mm over P2–P4 (> {lim} mm): not a root "
                 "bead (a toe fillet or reflections fitted)"
             )
+    csin = corr.corner_sin.tolist()
     if groove.name == "tjoint":
-        s1 = float(corr.corner_sin[0])
-        if np.isfinite(s1) and s1 < params.min_heel_sin:
+        s1 = csin[0]
+        if math.isfinite(s1) and s1 < params.min_heel_sin:
             return Status.LOW_CONFIDENCE, (
                 f"brace wall and bevel meet at {math.degrees(math.asin(s1)):.0f}° at P1 (heel "
                 f"zone, below {math.degrees(math.asin(params.min_heel_sin)):.0f}°): the root toe "
@@ -457,7 +471,7 @@ def decide_status(
         # P5 is the brace wall's line carried to the leg: its error is about the wall fit's
         # direction error times this lever.
         (p1x, p1z), (p5x, p5z) = rows[0], rows[-1]
-        s5 = float(corr.corner_sin[-1])
+        s5 = csin[-1]
         reach = math.hypot(p5x - p1x, p5z - p1z)
         lever = reach / s5 if s5 > 0 else math.inf
         if lever > params.max_edge_lever_mm:
@@ -466,7 +480,7 @@ def decide_status(
                 f"wall and meets the leg at {math.degrees(math.asin(min(s5, 1.0))):.0f}° "
                 f"(lever {lever:.0f} mm > {params.max_edge_lever_mm:.0f} mm)"
             )
-    for k, s in enumerate(corr.corner_sin.tolist()):
+    for k, s in enumerate(csin):
         if math.isfinite(s) and s < params.min_corner_sin:
             return Status.LOW_CONFIDENCE, (
                 f"{names[k]} ill-conditioned: its fits meet at {math.degrees(math.asin(s)):.1f}°"
@@ -476,15 +490,13 @@ def decide_status(
         return Status.LOW_CONFIDENCE, (
             f"{share:.0%} of the points are noise, above {params.max_noise_share:.0%}"
         )
-    shift = corr.shift_mm
+    k = _argmax(shift)
     if method == "cnn-only":
-        k = int(np.argmax(shift))
         if shift[k] > params.agree_mm:
             return Status.LOW_CONFIDENCE, (
                 f"{names[k]} is {shift[k]:.2f} mm from the corner fits (> {params.agree_mm} mm)"
             )
     else:
-        k = int(np.argmax(shift))
         if shift[k] > params.max_ok_shift_mm:
             return Status.LOW_CONFIDENCE, (
                 f"correction moved {names[k]} by {shift[k]:.2f} mm (> {params.max_ok_shift_mm} mm)"
@@ -688,7 +700,7 @@ class FeatureExtractor:
         t0 = time.perf_counter()
         groove = self.groove
         timings = {"prepare": prep_ms, "cnn": cnn_ms}
-        if not np.isfinite(init).all():
+        if not _all_finite(init):
             timings["correct"] = 0.0
             timings["total"] = prep_ms + cnn_ms
             flat = self._flat(p)

@@ -163,26 +163,16 @@ def encode(
     ((1, 3, 128), [[0.0, 250.0]])
     """
     p = _as_batch(profiles)
-    n, m, _ = p.shape
+    m = p.shape[1]
     length = config.length
     if m < length:
         raise ValueError(f"profiles need at least {length} points (columns), got {m}")
     starts, cols_per_bin = _bin_layout(m, length)
-    x = np.empty((n, 3, length), dtype=np.float32)
-    centre = np.empty((n, 2))
-    ok = np.empty(n, dtype=np.bool_)
     q = np.ascontiguousarray(p, dtype=np.float64)
     if not q.flags.writeable:
         q = q.copy()  # one compiled signature: C-contiguous, writeable float64
-    _encode_rows(
-        q,
-        starts,
-        cols_per_bin,
-        1.0 / config.scale_mm,
-        config.min_valid_bins,
-        x,
-        centre,
-        ok,
+    x, centre, ok = _encode_new(
+        q, starts, cols_per_bin, 1.0 / config.scale_mm, config.min_valid_bins
     )
     return x, Frames(centre=centre, scale=float(config.scale_mm), ok=ok)
 
@@ -296,6 +286,17 @@ def _interp_gap(k, j, xp, fp, n):
         if math.isnan(res) and fp[j] == fp[j + 1]:
             res = fp[j]
     return res
+
+
+@njit(cache=True, nogil=True)
+def _encode_new(p, starts, cols_per_bin, inv_scale, min_valid_bins):
+    """:func:`_encode_rows` into new arrays (allocated here: fewer calls into numpy per profile)."""
+    n = p.shape[0]
+    x = np.empty((n, 3, starts.shape[0]), dtype=np.float32)
+    centre = np.empty((n, 2))
+    ok = np.empty(n, dtype=np.bool_)
+    _encode_rows(p, starts, cols_per_bin, inv_scale, min_valid_bins, x, centre, ok)
+    return x, centre, ok
 
 
 @njit(cache=True, nogil=True)
@@ -415,10 +416,31 @@ def decode(y: np.ndarray, frames: Frames) -> np.ndarray:
     ndarray of float64, shape (N, K, 2)
         ``centre + scale * y`` per point, mm; NaN rows where ``frames.ok`` is False.
     """
-    y = np.asarray(y, dtype=np.float64)
+    y = np.asarray(y)
     if y.ndim != 2 or y.shape[1] % 2 or len(y) != len(frames):
         raise ValueError(f"y must be (N={len(frames)}, 2K), got shape {y.shape}")
-    pts = frames.centre[:, None, :] + frames.scale * y.reshape(len(y), -1, 2)
-    if not frames.ok.all():
-        pts[~frames.ok] = np.nan
+    if y.dtype != np.float32:
+        y = y.astype(np.float64)
+    return _decode_rows(
+        np.ascontiguousarray(y),
+        np.ascontiguousarray(frames.centre, dtype=np.float64),
+        float(frames.scale),
+        np.ascontiguousarray(frames.ok, dtype=np.bool_),
+    )
+
+
+@njit(cache=True, nogil=True)
+def _decode_rows(y, centre, scale, ok):
+    """``centre + scale * y`` per point (y widened to float64 first), NaN rows where not ``ok``."""
+    n = y.shape[0]
+    k = y.shape[1] // 2
+    pts = np.empty((n, k, 2))
+    for i in range(n):
+        for j in range(k):
+            if ok[i]:
+                pts[i, j, 0] = centre[i, 0] + scale * np.float64(y[i, 2 * j])
+                pts[i, j, 1] = centre[i, 1] + scale * np.float64(y[i, 2 * j + 1])
+            else:
+                pts[i, j, 0] = np.nan
+                pts[i, j, 1] = np.nan
     return pts
