@@ -188,7 +188,7 @@ class OnnxGrooveModel:
         for _ in range(warmup):
             model.run_encoded(x)
         if warmup:
-            encode(np.zeros((enc.length, 2)), enc)  # compile (or load) the batch-1 encoding kernel
+            model.predict(np.zeros((enc.length, 2)))  # compile (or load) encoding and decoding
         return model
 
     def run_encoded(self, x: np.ndarray) -> np.ndarray:
