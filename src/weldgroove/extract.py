@@ -496,11 +496,10 @@ def decide_status(
             return Status.LOW_CONFIDENCE, (
                 f"{names[k]} is {shift[k]:.2f} mm from the corner fits (> {params.agree_mm} mm)"
             )
-    else:
-        if shift[k] > params.max_ok_shift_mm:
-            return Status.LOW_CONFIDENCE, (
-                f"correction moved {names[k]} by {shift[k]:.2f} mm (> {params.max_ok_shift_mm} mm)"
-            )
+    elif shift[k] > params.max_ok_shift_mm:
+        return Status.LOW_CONFIDENCE, (
+            f"correction moved {names[k]} by {shift[k]:.2f} mm (> {params.max_ok_shift_mm} mm)"
+        )
     if not corr.converged and not (corr.last_move_mm <= params.max_last_move_mm):
         return Status.LOW_CONFIDENCE, (
             f"correction did not settle in {corr.iterations} rounds (last move "
