@@ -75,15 +75,23 @@ def test_evaluate_cli_writes_documented_metrics(simulated, tmp_path):
             str(path),
             "--method",
             "ransac",
+            "--method",
+            "ransac-conventional",
+            "--method",
+            "ransac",
             "--out",
             str(out),
             "--limit",
             "12",
             "--no-progress",
+            "--no-report",
         ],
     )
     assert res.exit_code == 0, res.output
     m = json.loads((out / "metrics.json").read_text())
+    # --method repeats (each method once, in order); --no-report writes metrics only.
+    assert list(m["methods"]) == ["ransac", "ransac-conventional"]
+    assert not (out / "report.md").exists() and not list(out.glob("*.png"))
     r = m["methods"]["ransac"]
     for key in ("inner", "all"):
         assert {"mean_mm", "p50_mm", "p95_mm", "max_mm"} <= set(r[key])

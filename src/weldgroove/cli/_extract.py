@@ -215,7 +215,9 @@ def extract(
 def evaluate(
     data: Path = typer.Argument(..., help="Dataset file (HDF5, schema v1) with ground truth."),
     out: Path = typer.Option(..., "--out", help="Directory for metrics.json and per-method CSVs."),
-    method: EvalMethod = typer.Option(EvalMethod.cnn, "--method", help="Method, or all."),
+    method: list[EvalMethod] = typer.Option(
+        [EvalMethod.cnn], "--method", help="Method (repeat the option for several), or all."
+    ),
     model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or NAME.onnx path."),
     limit: int | None = typer.Option(None, "--limit", min=1, help="Evaluate the first N profiles."),
     wrong_mm: float = typer.Option(2.0, "--wrong-mm", help="Error of a wrong 'ok', mm."),
@@ -228,7 +230,7 @@ def evaluate(
     per-method feature CSVs and (by default) the report: accuracy per section of a joint scan,
     error against noise level, the paper's Figs. 4–6 and report.md.
 
-    Example: weldgroove evaluate data/tjoint-test.h5 --method all --out results/test
+    Example: weldgroove evaluate data/tjoint-test.h5 --method cnn --method cnn-only --out results/test
     """
     with user_errors():
         from rich.console import Console
@@ -248,13 +250,14 @@ def evaluate(
         if limit is not None:
             profiles, truth = profiles[:limit], truth[:limit]
         groove = get_groove(ps.groove_type or "tjoint")
+        every = EvalMethod.all in method
         methods = (
             ["cnn-only", "cnn", "ransac", "derivative"]
-            if method is EvalMethod.all
-            else [method.value]
+            if every
+            else list(dict.fromkeys(m.value for m in method))  # in order, each once
         )
         out.mkdir(parents=True, exist_ok=True)
-        report: dict[str, object] = {
+        summary: dict[str, object] = {
             "data": str(data),
             "n_profiles": len(profiles),
             "groove_type": groove.name,
@@ -267,7 +270,7 @@ def evaluate(
             try:
                 fx = _build(name, model, groove.name, False)
             except UserError as exc:
-                if method is EvalMethod.all and name == "derivative":
+                if every and name == "derivative":
                     Console(stderr=True).print(f"skipping {name}: {exc}")
                     continue
                 raise
@@ -282,7 +285,7 @@ def evaluate(
             m = method_metrics(pred, truth, statuses, groove.point_names, groove.inner, wrong_mm)
             m["median_ms"] = _median_ms(results)
             m["wall_s"] = round(wall, 3)
-            report["methods"][name] = m  # type: ignore[index]
+            summary["methods"][name] = m  # type: ignore[index]
             all_results[name] = results
             write_features(
                 out / f"features_{name}.csv", results, [str(i) for i in range(len(results))]
@@ -302,7 +305,7 @@ def evaluate(
             except DatasetError as exc:
                 raise UserError(str(exc)) from None
             extra = {"data": str(data), "model": model}
-            method_extra = {k: {"wall_s": v["wall_s"]} for k, v in report["methods"].items()}  # type: ignore[union-attr]
+            method_extra = {k: {"wall_s": v["wall_s"]} for k, v in summary["methods"].items()}  # type: ignore[union-attr]
             write_report(
                 out,
                 ds,
@@ -319,7 +322,7 @@ def evaluate(
         path = out / "metrics.json"
         from ..evaluate.metrics import json_safe
 
-        path.write_text(json.dumps(json_safe(report), indent=2) + "\n")
+        path.write_text(json.dumps(json_safe(summary), indent=2) + "\n")
         Console(stderr=True).print(f"wrote {path}")
 
 
