@@ -170,3 +170,31 @@ def test_pretrained_tjoint_v1_end_to_end(simulated):
     # Correction must improve on the network alone, and ok must be trustworthy.
     assert m["all"]["mean_mm"] < m_only["all"]["mean_mm"]
     assert m["wrong_ok_rate"] <= 0.02
+
+
+@pytest.mark.parametrize(("name", "limit"), [("tjoint-v1", 0.55), ("vgroove-v1", 0.75)])
+def test_shipped_models_on_ghost_free_profiles(name, limit, tmp_path):
+    """The calibrated noise puts a mirror ghost on the bevel of nearly every profile; networks
+    trained on that alone used it as a cue. On these 100 ghost-free test-distribution profiles
+    (``--config matte``, 25 scenes) the CNN alone was 0.73 mm (tjoint) and 0.94 mm (vgroove) off
+    in the inner corners before the models' ghost-free stage, 0.39 and 0.54 mm after it."""
+    from weldgroove.io.dataset import load_dataset
+    from weldgroove.model.runtime import shipped_models
+    from weldgroove.simulate.config import load_config
+    from weldgroove.simulate.generate import generate_dataset
+
+    if name not in shipped_models():
+        pytest.skip(f"the shipped model {name} is not in this installation")
+    fx = FeatureExtractor.pretrained(name, method="cnn-only")
+    cfg = load_config(
+        "test", config_file="matte", overrides={"groove": fx.groove.name, "poses_per_scene": 4}
+    )
+    ds = load_dataset(generate_dataset(cfg, tmp_path / "matte.h5", 100, seed=31))
+    res = fx.batch(ds.profiles)
+    m = method_metrics(
+        np.stack([r.points for r in res]),
+        ds.features,
+        [r.status for r in res],
+        fx.groove.point_names,
+    )
+    assert m["inner"]["mean_mm"] < limit, m["inner"]

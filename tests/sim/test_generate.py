@@ -194,7 +194,7 @@ def test_robust_noise_config_spans_default_to_heavy_reflection():
     path = resources.files("weldgroove").joinpath("configs", "noise", "robust.yaml")
     cfg = load_config("train", config_file=str(path))
     assert load_config("train", config_file="robust") == cfg  # a shipped config, by name
-    with pytest.raises(ConfigError, match="shipped: robust"):
+    with pytest.raises(ConfigError, match="shipped: matte, robust"):
         load_config("train", config_file="robustt")
     train = load_config("train")
     default, heavy = PRESETS["default"], PRESETS["heavy-reflection"]
@@ -211,3 +211,23 @@ def test_robust_noise_config_spans_default_to_heavy_reflection():
     draws = [scene_reflection(cfg, np.random.default_rng(s)) for s in range(40)]
     ghost = np.array([d.ghost_gain for d in draws])
     assert ghost.max() > heavy.ghost_gain * 0.9 and ghost.min() < default.ghost_gain
+
+
+def test_matte_noise_config_has_no_ghosts(tmp_path):
+    """configs/noise/matte.yaml (ghost-free training data of both shipped models' last stage):
+    ghosts and bounces off, speckle from none. Measured on 50 profiles each (seed 3): 0.8 % of
+    matte points lie more than 0.3 mm off the noise-free surface, 6 % with train.yaml's ghosts."""
+    from weldgroove.io.dataset import load_dataset
+    from weldgroove.simulate.generate import generate_dataset
+
+    cfg = load_config("train", config_file="matte")
+    assert not cfg.reflection.ghosts and not cfg.reflection.bounces
+    assert cfg.reflection_ranges["speckle_scale"][0] == 0.0
+    assert cfg.reflection_ranges["bead_glow_mm"] == (0.0, 0.2)  # train.yaml's, merged
+    off = {}
+    for name, c in (("matte", cfg), ("train", load_config("train"))):
+        path = generate_dataset(c, tmp_path / f"{name}.h5", 50, seed=3)
+        ds = load_dataset(path)
+        dz = np.abs(ds.profiles[..., 1] - ds.ideal[..., 1])
+        off[name] = float(np.nanmean(dz > 0.3))
+    assert off["matte"] < 0.015 and off["train"] > 0.03, off
