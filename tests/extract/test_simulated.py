@@ -172,12 +172,22 @@ def test_pretrained_tjoint_v1_end_to_end(simulated):
     assert m["wrong_ok_rate"] <= 0.02
 
 
-@pytest.mark.parametrize(("name", "limit"), [("tjoint-v1", 0.55), ("vgroove-v1", 0.75)])
-def test_shipped_models_on_ghost_free_profiles(name, limit, tmp_path):
-    """The calibrated noise puts a mirror ghost on the bevel of nearly every profile; networks
-    trained on that alone used it as a cue. On these 100 ghost-free test-distribution profiles
-    (``--config matte``, 25 scenes) the CNN alone was 0.73 mm (tjoint) and 0.94 mm (vgroove) off
-    in the inner corners before the models' ghost-free stage, 0.39 and 0.54 mm after it."""
+@pytest.mark.parametrize(
+    ("name", "config", "limit"),
+    [
+        ("tjoint-v1", "matte", 0.55),
+        ("vgroove-v1", "matte", 0.75),
+        ("tjoint-v1", "wide", 1.5),
+        ("vgroove-v1", "wide", 2.0),
+    ],
+)
+def test_shipped_models_off_the_calibrated_default(name, config, limit, tmp_path):
+    """The shipped networks alone on 100 `test`-distribution profiles (25 scenes) that the
+    calibrated default leaves out. ``matte``: no mirror ghosts, which the default puts on the bevel
+    of nearly every profile and which networks trained on it alone used as a cue (inner corners
+    0.73 mm off for tjoint, 0.94 mm for vgroove, before the models' ghost-free stage; 0.39 and
+    0.51 mm now). ``wide``: scanner poses up to 16 mm off the seam and rolled up to 20° (before
+    the wide-pose stage 3.56 and 5.36 mm; after it 0.73 and 0.89 mm)."""
     from weldgroove.io.dataset import load_dataset
     from weldgroove.model.runtime import shipped_models
     from weldgroove.simulate.config import load_config
@@ -187,9 +197,9 @@ def test_shipped_models_on_ghost_free_profiles(name, limit, tmp_path):
         pytest.skip(f"the shipped model {name} is not in this installation")
     fx = FeatureExtractor.pretrained(name, method="cnn-only")
     cfg = load_config(
-        "test", config_file="matte", overrides={"groove": fx.groove.name, "poses_per_scene": 4}
+        "test", config_file=config, overrides={"groove": fx.groove.name, "poses_per_scene": 4}
     )
-    ds = load_dataset(generate_dataset(cfg, tmp_path / "matte.h5", 100, seed=31))
+    ds = load_dataset(generate_dataset(cfg, tmp_path / f"{config}.h5", 100, seed=31))
     res = fx.batch(ds.profiles)
     m = method_metrics(
         np.stack([r.points for r in res]),

@@ -194,7 +194,7 @@ def test_robust_noise_config_spans_default_to_heavy_reflection():
     path = resources.files("weldgroove").joinpath("configs", "noise", "robust.yaml")
     cfg = load_config("train", config_file=str(path))
     assert load_config("train", config_file="robust") == cfg  # a shipped config, by name
-    with pytest.raises(ConfigError, match="shipped: matte, robust"):
+    with pytest.raises(ConfigError, match="shipped: matte, robust, wide"):
         load_config("train", config_file="robustt")
     train = load_config("train")
     default, heavy = PRESETS["default"], PRESETS["heavy-reflection"]
@@ -231,3 +231,14 @@ def test_matte_noise_config_has_no_ghosts(tmp_path):
         dz = np.abs(ds.profiles[..., 1] - ds.ideal[..., 1])
         off[name] = float(np.nanmean(dz > 0.3))
     assert off["matte"] < 0.015 and off["train"] > 0.03, off
+
+
+def test_wide_pose_config_widens_every_jitter():
+    """configs/poses/wide.yaml (a shipped config in a second folder, taken by name): each pose
+    jitter at least as wide as train.yaml's, the lateral offset three times; the rest unchanged."""
+    wide = load_config("train", config_file="wide")
+    train = load_config("train")
+    for name, v in train.jitter.model_dump().items():
+        assert getattr(wide.jitter, name) >= v, name
+    assert wide.jitter.lateral >= 3 * train.jitter.lateral
+    assert wide.model_dump(exclude={"jitter"}) == train.model_dump(exclude={"jitter"})

@@ -219,11 +219,16 @@ def builtin_distributions() -> list[str]:
     return _yaml_names()
 
 
+#: Folders of shipped configs that ``--config`` takes by name (names are unique across them).
+_CONFIG_FOLDERS = ("noise", "poses")
+
+
 def builtin_configs() -> list[str]:
-    """Names of the YAML files shipped in ``weldgroove/configs/noise`` that ``--config`` takes by
-    name (``robust``: the noise model drawn from the calibrated default to beyond the
-    ``heavy-reflection`` preset)."""
-    return _yaml_names("noise")
+    """Names of the YAML files shipped in ``weldgroove/configs/noise`` and ``configs/poses`` that
+    ``--config`` takes by name (``robust``: the noise model drawn from the calibrated default to
+    beyond the ``heavy-reflection`` preset; ``matte``: no ghosts or bounces; ``wide``: scanner
+    poses well beyond the default jitter)."""
+    return sorted(n for folder in _CONFIG_FOLDERS for n in _yaml_names(folder))
 
 
 def _config_text(config_file: str | Path) -> tuple[str, str]:
@@ -232,11 +237,10 @@ def _config_text(config_file: str | Path) -> tuple[str, str]:
     if p.is_file():
         return p.read_text(), str(p)
     name = str(config_file)
-    if name in builtin_configs():
-        return (
-            resources.files("weldgroove").joinpath("configs", "noise", f"{name}.yaml").read_text(),
-            f"configs/noise/{name}.yaml",
-        )
+    for folder in _CONFIG_FOLDERS:
+        if name in _yaml_names(folder):
+            path = resources.files("weldgroove").joinpath("configs", folder, f"{name}.yaml")
+            return path.read_text(), f"configs/{folder}/{name}.yaml"
     raise ConfigError(
         f"{p}: config file not found (nor a shipped config; shipped: {', '.join(builtin_configs())})"
     )
