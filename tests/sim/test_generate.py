@@ -214,7 +214,7 @@ def test_robust_noise_config_spans_default_to_heavy_reflection():
 
 
 def test_matte_noise_config_has_no_ghosts(tmp_path):
-    """configs/noise/matte.yaml (ghost-free training data of both shipped models' last stage):
+    """configs/noise/matte.yaml (ghost-free training data of both shipped models' sixth stage):
     ghosts and bounces off, speckle from none. Measured on 50 profiles each (seed 3): 0.8 % of
     matte points lie more than 0.3 mm off the noise-free surface, 6 % with train.yaml's ghosts."""
     from weldgroove.io.dataset import load_dataset
