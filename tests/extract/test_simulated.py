@@ -187,7 +187,7 @@ def test_shipped_models_off_the_calibrated_default(name, config, limit, tmp_path
     of nearly every profile and which networks trained on it alone used as a cue (inner corners
     0.73 mm off for tjoint, 0.94 mm for vgroove, before the models' ghost-free stage; 0.39 and
     0.51 mm now). ``wide``: scanner poses up to 16 mm off the seam and rolled up to 20° (before
-    the wide-pose stage 3.56 and 5.36 mm; after it 0.73 and 0.89 mm)."""
+    the wide-pose stage 3.56 and 5.36 mm; after it 0.72 and 0.89 mm)."""
     from weldgroove.io.dataset import load_dataset
     from weldgroove.model.runtime import shipped_models
     from weldgroove.simulate.config import load_config
