@@ -32,7 +32,7 @@ def simulate(
     config: str | None = typer.Option(
         None,
         "--config",
-        help="YAML merged over the distribution: a file, or a shipped one by name (robust).",
+        help="YAML merged over the distribution: a file, or a shipped one by name (matte, robust, wide).",
     ),
     preset: str | None = typer.Option(
         None, "--preset", help="Noise preset, e.g. heavy-reflection."
