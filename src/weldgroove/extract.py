@@ -805,14 +805,7 @@ def make_extractor(
             groove_type=groove_type, seed=seed, conventional=method == "ransac-conventional"
         )
     if method == "derivative":
-        from . import baselines
+        from .baselines import DerivativeExtractor
 
-        try:
-            cls = baselines.DerivativeExtractor  # type: ignore[attr-defined]
-        except AttributeError:
-            raise ValueError(
-                "method 'derivative' needs weldgroove.baselines.DerivativeExtractor, which this "
-                "installation does not provide yet"
-            ) from None
-        return cls(groove_type=groove_type)
+        return DerivativeExtractor(groove_type=groove_type)
     raise ValueError(f"unknown method {method!r}; known methods: {', '.join(METHODS)}")

@@ -163,9 +163,18 @@ def test_constructor_checks(oracle):
         ExtractorParams(min_valid_points=1)
 
 
-def test_make_extractor_builds_baselines():
-    ext = make_extractor("ransac", groove_type="tjoint")
-    assert callable(ext) and hasattr(ext, "batch")
+def test_make_extractor_builds_baselines(make_tjoint, make_vgroove):
+    # Each baseline by name finds the corners of a clean constructed groove: RANSAC to 0.01 mm
+    # (lines through exact points), the second-derivative detector to 0.15 mm (its smoothing).
+    for make, groove_type in ((make_tjoint, "tjoint"), (make_vgroove, "vgroove")):
+        g = make()
+        for method, tol in (("ransac", 0.01), ("derivative", 0.15)):
+            ext = make_extractor(method, groove_type=groove_type)
+            res = ext(g.profile)
+            assert res.method == method and res.groove_type == groove_type
+            assert res.ok, (method, groove_type, res.message)
+            np.testing.assert_allclose(res.points, g.truth, atol=tol)
+            assert len(ext.batch([g.profile, g.profile])) == 2
     assert make_extractor("ransac-conventional").method == "ransac-conventional"
 
 
