@@ -48,8 +48,11 @@ def test_time_method_and_compare():
         warmup=0,
     )
     assert [r["method"] for r in rows] == ["ransac", "conv"]
-    assert rows[0]["time_ratio"] == 1.0
-    assert rows[0]["inner_max_mm"] < 0.05
+    # time_ratio: median time over the reference's (the first method's), from the same run.
+    assert rows[1]["time_ratio"] == rows[1]["median_ms"] / rows[0]["median_ms"]
+    assert rows[0]["inner_max_mm"] < 0.05 and rows[0]["ok_rate"] == 1.0
+    # Measured: the conventional variant finds none of these three clean V grooves.
+    assert rows[1]["fail_rate"] == 1.0 and rows[1]["ok_wrong"] == 0.0
     assert "P2/P4 mean" in format_table(rows)
 
 
@@ -60,5 +63,8 @@ def test_bench_script_json(capsys):
     spec.loader.exec_module(mod)
     assert mod.main(["--n", "2", "--groove", "tjoint", "--noise", "rough", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    methods = [r["method"] for r in report["sets"][0]["rows"]]
-    assert methods == ["ransac", "ransac-conventional", "derivative"]
+    rows = report["sets"][0]["rows"]
+    assert [r["method"] for r in rows] == ["ransac", "ransac-conventional", "derivative"]
+    # Measured on these two rough T-joints: inner worst 0.13 / 0.08 / 0.37 mm, all ok.
+    for r, limit in zip(rows, (0.3, 0.3, 0.6), strict=True):
+        assert r["inner_max_mm"] < limit and r["ok_rate"] == 1.0 and r["ok_wrong"] == 0.0, r

@@ -89,6 +89,11 @@ def test_batch_and_determinism():
     ex = DerivativeExtractor("tjoint")
     out = ex.batch(np.stack([prof, prof]))
     np.testing.assert_array_equal(out[0].points, out[1].points)
+    # batch = single call = a fresh extractor's call, and the corners are right (measured
+    # 0.094 mm worst on this groove with 0.02 mm roughness).
+    np.testing.assert_array_equal(out[0].points, ex(prof).points)
+    np.testing.assert_array_equal(out[0].points, DerivativeExtractor("tjoint")(prof).points)
+    assert np.hypot(*(out[0].points - g.points).T).max() < 0.15
     assert "corners" in out[0].timings_ms
 
 

@@ -57,7 +57,7 @@ def test_report_files_and_keys(tiny_scan, tmp_path):
             assert {"mean_mm", "p50_mm", "p95_mm", "max_mm"} <= set(m[block])
         assert set(m["points"]) == {"P1", "P2", "P3", "P4", "P5"}
         assert sum(m["status_counts"].values()) == 24
-        assert 0.0 <= m["wrong_ok_rate"] <= 1.0
+        assert m["wrong_ok_rate"] == 0.0  # measured: neither baseline says ok on a wrong answer
         assert len(m["sections"]) == 6  # a full scan covers every section
         assert sum(s["n_profiles"] for s in m["sections"]) == 24
         assert all({"mean_mm", "std_mm"} <= set(s["inner"]) for s in m["sections"])
@@ -72,8 +72,17 @@ def test_report_files_and_keys(tiny_scan, tmp_path):
         assert (tmp_path / f).stat().st_size > 1000, f
     md = (tmp_path / "report.md").read_text()
     assert "| derivative |" in md and "fig6_sections.png" in md
-    # the report's numbers are the metrics' numbers
-    assert (
-        metrics["methods"]["ransac"]["inner"]["mean_mm"]
-        == on_disk["methods"]["ransac"]["inner"]["mean_mm"]
-    )
+    # The report's tables carry metrics.json's numbers: the accuracy row and the section row.
+    assert metrics == on_disk
+    r = on_disk["methods"]["ransac"]
+    rows = [line.split("|")[1:-1] for line in md.splitlines() if line.startswith("| ransac |")]
+    acc, _per_point, per_section = rows
+    assert float(acc[1]) == pytest.approx(r["inner"]["mean_mm"], abs=5e-4)
+    assert float(acc[3]) == pytest.approx(r["all"]["mean_mm"], abs=5e-4)
+    assert float(acc[7]) == pytest.approx(r["wrong_ok_rate"], abs=5e-4)
+    means = [float(c.split("±")[0]) for c in per_section[1:]]
+    np.testing.assert_allclose(means, [s["inner"]["mean_mm"] for s in r["sections"]], atol=5e-4)
+    # Measured on this scan (seed 5, calibrated noise): RANSAC inner mean 1.17 mm, the
+    # second-derivative detector 3.07 mm.
+    assert r["inner"]["mean_mm"] < 1.5
+    assert on_disk["methods"]["derivative"]["inner"]["mean_mm"] > r["inner"]["mean_mm"]

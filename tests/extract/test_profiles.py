@@ -151,7 +151,7 @@ def test_metric_functions():
 
 
 def test_evaluate_writes_metrics_json(tmp_path, make_tjoint):
-    dataset = pytest.importorskip("weldgroove.io.dataset")
+    from weldgroove.io.dataset import DatasetWriter
     from weldgroove.sensor import ScannerSpec
 
     rng = np.random.default_rng(0)
@@ -172,20 +172,17 @@ def test_evaluate_writes_metrics_json(tmp_path, make_tjoint):
         "seed": np.zeros(n, np.int64),
         "backend": np.array(["test"] * n),
     }
-    try:
-        with dataset.DatasetWriter(
-            path, "tjoint", ("P1", "P2", "P3", "P4", "P5"), ScannerSpec(), {"test": True}
-        ) as w:
-            w.append(
-                profiles=np.array(profiles, np.float32),
-                ideal=np.array(profiles, np.float32),
-                features=np.array(feats, np.float32),
-                features_derivative=np.array(feats, np.float32),
-                pose=np.tile(np.eye(4), (n, 1, 1)),
-                meta=meta,
-            )
-    except (TypeError, ValueError) as exc:  # the writer's exact signature is the simulator's
-        pytest.skip(f"DatasetWriter API differs: {exc}")
+    with DatasetWriter(
+        path, "tjoint", ("P1", "P2", "P3", "P4", "P5"), ScannerSpec(), {"test": True}
+    ) as w:
+        w.append(
+            profiles=np.array(profiles, np.float32),
+            ideal=np.array(profiles, np.float32),
+            features=np.array(feats, np.float32),
+            features_derivative=np.array(feats, np.float32),
+            pose=np.tile(np.eye(4), (n, 1, 1)),
+            meta=meta,
+        )
     out = tmp_path / "eval"
     res = CliRunner().invoke(
         app, ["evaluate", str(path), "--method", "ransac", "--out", str(out), "--no-progress"]
@@ -197,4 +194,6 @@ def test_evaluate_writes_metrics_json(tmp_path, make_tjoint):
         assert set(r[key]) >= {"mean_mm", "p50_mm", "p95_mm", "max_mm"}
     assert set(r["points"]) == {"P1", "P2", "P3", "P4", "P5"}
     assert sum(r["status_counts"].values()) == n
-    assert 0.0 <= r["wrong_ok_rate"] <= 1.0
+    # Exact constructed grooves: RANSAC finds every corner (measured ≤ 0.003 mm, all ok).
+    assert r["status_counts"]["ok"] == n and r["wrong_ok_rate"] == 0.0
+    assert all(r["points"][k]["max_mm"] < 0.05 for k in r["points"])

@@ -13,19 +13,19 @@ from weldgroove.cli import app
 from weldgroove.evaluate.metrics import method_metrics
 from weldgroove.extract import FeatureExtractor
 from weldgroove.features import Status
+from weldgroove.io.dataset import load_dataset
+from weldgroove.model.runtime import shipped_models
 
 
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory):
-    dataset = pytest.importorskip("weldgroove.io.dataset")
     out = tmp_path_factory.mktemp("sim") / "test.h5"
     res = CliRunner().invoke(
         app,
         ["simulate", "--n", "60", "--distribution", "test", "--seed", "4242", "--out", str(out)],
     )
-    if res.exit_code != 0:
-        pytest.skip(f"simulator unavailable: {res.output[-300:]}")
-    return out, dataset.load_dataset(out)
+    assert res.exit_code == 0, res.output[-2000:]
+    return out, load_dataset(out)
 
 
 class _Rows:
@@ -98,7 +98,13 @@ def test_evaluate_cli_writes_documented_metrics(simulated, tmp_path):
     assert set(r["points"]) == {"P1", "P2", "P3", "P4", "P5"}
     assert set(r["status_counts"]) == {s.value for s in Status}
     assert sum(r["status_counts"].values()) == 12
-    assert 0.0 <= r["wrong_ok_rate"] <= 1.0
+    # Measured on these 12 profiles: RANSAC inner mean 0.28 mm, no wrong ok; the conventional
+    # variant (no outlier handling) 21 mm, all low_confidence.
+    assert r["wrong_ok_rate"] == 0.0
+    assert r["inner"]["mean_mm"] < 0.4
+    conv = m["methods"]["ransac-conventional"]
+    assert conv["inner"]["mean_mm"] > 10 * r["inner"]["mean_mm"]
+    assert conv["status_counts"]["ok"] == 0
     assert (out / "features_ransac.csv").exists()
 
 
@@ -148,10 +154,7 @@ def test_h5_reader_and_extract_cli_end_to_end(simulated, tmp_path):
 
 
 def test_pretrained_tjoint_v1_end_to_end(simulated):
-    from weldgroove.model.runtime import shipped_models
-
-    if "tjoint-v1" not in shipped_models():
-        pytest.skip("the shipped model tjoint-v1 is not in this installation")
+    assert "tjoint-v1" in shipped_models()
     _, ds = simulated
     profiles = np.asarray(ds.profiles, float)
     truth = np.asarray(ds.features, float)
@@ -167,9 +170,13 @@ def test_pretrained_tjoint_v1_end_to_end(simulated):
     m_only = method_metrics(
         np.stack([r.points for r in only]), truth, [r.status for r in only], ds.attrs["point_names"]
     )
-    # Correction must improve on the network alone, and ok must be trustworthy.
-    assert m["all"]["mean_mm"] < m_only["all"]["mean_mm"]
-    assert m["wrong_ok_rate"] <= 0.02
+    # Measured on these 60 profiles: network + correction inner mean 0.134 mm (all points 0.106,
+    # 40 ok), the network alone 0.475 mm; no wrong ok for either.
+    assert m["inner"]["mean_mm"] < 0.2
+    assert m_only["inner"]["mean_mm"] < 0.6
+    assert m["all"]["mean_mm"] < 0.5 * m_only["all"]["mean_mm"]
+    assert m["ok_rate"] >= 0.5
+    assert m["wrong_ok_rate"] == 0.0 and m_only["wrong_ok_rate"] == 0.0
 
 
 @pytest.mark.parametrize(
@@ -188,13 +195,10 @@ def test_shipped_models_off_the_calibrated_default(name, config, limit, tmp_path
     0.73 mm off for tjoint, 0.94 mm for vgroove, before the models' ghost-free stage; 0.39 and
     0.51 mm now). ``wide``: scanner poses up to 16 mm off the seam and rolled up to 20° (before
     the wide-pose stage 3.56 and 5.36 mm; after it 0.72 and 0.89 mm)."""
-    from weldgroove.io.dataset import load_dataset
-    from weldgroove.model.runtime import shipped_models
     from weldgroove.simulate.config import load_config
     from weldgroove.simulate.generate import generate_dataset
 
-    if name not in shipped_models():
-        pytest.skip(f"the shipped model {name} is not in this installation")
+    assert name in shipped_models()
     fx = FeatureExtractor.pretrained(name, method="cnn-only")
     cfg = load_config(
         "test", config_file=config, overrides={"groove": fx.groove.name, "poses_per_scene": 4}

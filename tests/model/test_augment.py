@@ -100,6 +100,15 @@ def test_other_point_counts(make_grooves, m):
     p, lab = make_grooves(4, np.random.default_rng(0), m=m)
     q, _ = augment(p, lab, np.random.default_rng(0), AugmentConfig())
     assert q.shape == (4, m, 2)
+    # The affine moves points and labels alike at any point count (as at 640 above).
+    cfg = replace(NO_AUGMENT, p_affine=1.0, rotation_deg=20.0, scale=0.2, shear=0.2)
+    q, moved = augment(p.astype(np.float64), lab.astype(np.float64), np.random.default_rng(1), cfg)
+    for i in range(4):
+        valid = np.flatnonzero(~np.isnan(p[i, :, 0]))
+        idx = valid[[10, len(valid) // 2, len(valid) - 10]]
+        coef = np.linalg.solve(np.c_[p[i, idx], np.ones(3)], q[i, idx])
+        np.testing.assert_allclose(moved[i], np.c_[lab[i], np.ones(5)] @ coef, atol=1e-6)
+        assert not np.allclose(moved[i], lab[i], atol=1e-3)
 
 
 def test_config_round_trips_through_a_dict():

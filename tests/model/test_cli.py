@@ -15,12 +15,11 @@ import pytest
 
 pytest.importorskip("torch")
 pytest.importorskip("onnxscript")
-dataset = pytest.importorskip("weldgroove.io.dataset")
+from typer.testing import CliRunner
 
-from typer.testing import CliRunner  # noqa: E402
-
-from weldgroove.cli import app  # noqa: E402
-from weldgroove.sensor import ScannerSpec  # noqa: E402
+from weldgroove.cli import app
+from weldgroove.io import dataset
+from weldgroove.sensor import ScannerSpec
 
 
 def _write(path, profiles, labels, spec=None):
@@ -101,7 +100,12 @@ def test_train_export_and_load(files):
     from weldgroove.model.runtime import OnnxGrooveModel
 
     model = OnnxGrooveModel.load(out)
-    assert model.predict(np.zeros((640, 2))).shape == (5, 2)
+    test = dataset.load_dataset(files / "test.h5")
+    pred = model.predict(np.asarray(test.profiles, np.float64))
+    err = np.hypot(*(pred - np.asarray(test.features, np.float64)).transpose(2, 0, 1))
+    # The loaded model reproduces the card's held-out metrics (same ONNX file, same encoding).
+    assert abs(err.mean() - card["metrics"]["all_mean_mm"]) < 1e-4
+    assert abs(err[:, 1].mean() - card["metrics"]["per_point"]["P2"]["mean_mm"]) < 1e-4
 
 
 def test_resume_extends_a_run(files):

@@ -24,19 +24,21 @@ def test_sharp_v_corners_exact():
 
 
 @pytest.mark.parametrize(
-    "profile",
+    ("profile", "no_corners"),
     [
-        np.full((640, 2), np.nan),
-        np.zeros((640, 2)),
-        np.c_[np.linspace(-50, 50, 640), np.full(640, 250.0)],
-        np.random.default_rng(0).normal(250, 5, (640, 2)),
-        np.c_[np.linspace(-50, 50, 10), np.linspace(200, 250, 10)],
+        (np.full((640, 2), np.nan), True),
+        (np.zeros((640, 2)), True),
+        (np.c_[np.linspace(-50, 50, 640), np.full(640, 250.0)], True),  # flat: no groove
+        (np.c_[np.linspace(-50, 50, 10), np.linspace(200, 250, 10)], True),  # too few points
+        (np.random.default_rng(0).normal(250, 5, (640, 2)), False),  # garbage: any (5, 2)
     ],
 )
-def test_never_raises_on_bad_profiles(profile):
+def test_never_raises_on_bad_profiles(profile, no_corners):
     for g in ("tjoint", "vgroove"):
         out = derivative_corners(profile, g)
         assert out.shape == (5, 2)
+        if no_corners:
+            assert np.isnan(out).all()
 
 
 def test_wrong_shape_is_an_error():

@@ -153,7 +153,13 @@ def test_selection_first_and_last_differ_only_where_several_peaks(tscene):
     both = np.isfinite(f.raw[..., 0]) & np.isfinite(last.raw[..., 0])
     rf = np.linalg.norm(f.raw[both] - o, axis=1)
     rl = np.linalg.norm(last.raw[both] - o, axis=1)
-    assert np.all(rf <= rl + 1e-9)
+    differ = np.linalg.norm(f.raw[both] - last.raw[both], axis=1) > 1e-9
+    # The heavy-reflection preset puts a ghost beside the primary in many columns (312 of the
+    # 2,556 valid ones here): "first" takes the nearer peak, "last" the farther; where a column
+    # has one peak both take it.
+    assert differ.sum() > 100
+    assert np.all(rf[differ] < rl[differ])
+    np.testing.assert_array_equal(f.raw[both][~differ], last.raw[both][~differ])
 
 
 def test_bead_glow_pushes_bead_points_away_from_the_sensor(tscene):
