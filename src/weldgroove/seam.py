@@ -74,6 +74,10 @@ class SeamPath:
     max_gap_mm : float
         Longest stretch of the path (arc length, mm) between two consecutive contributing profiles:
         there the path is bridged by the spline, not measured.
+    support_mm : ndarray, shape (S,)
+        Arc length from each station to the nearest contributing profile, mm: about half the
+        profile spacing where the path is measured, up to half of ``max_gap_mm`` in the middle of
+        a bridged stretch. A cell should not weld on stations it does not trust.
     """
 
     s: np.ndarray
@@ -85,6 +89,7 @@ class SeamPath:
     used: np.ndarray
     closed: bool
     max_gap_mm: float = 0.0
+    support_mm: np.ndarray | None = None
 
     @property
     def root(self) -> np.ndarray:
@@ -92,7 +97,8 @@ class SeamPath:
         return self.points[:, 2]
 
     def as_table(self) -> dict[str, np.ndarray]:
-        """Columns for a CSV: ``s``, ``p{k}_{x,y,z}``, ``t_{x,y,z}``, ``a_{x,y,z}``, ``width``, ``depth``."""
+        """Columns for a CSV: ``s``, ``p{k}_{x,y,z}``, ``t_{x,y,z}``, ``a_{x,y,z}``, ``width``,
+        ``depth``, ``support_mm``."""
         cols: dict[str, np.ndarray] = {"s": self.s}
         for k in range(self.points.shape[1]):
             for j, c in enumerate("xyz"):
@@ -102,6 +108,8 @@ class SeamPath:
                 cols[f"{name}_{c}"] = v[:, j]
         cols["width"] = self.width
         cols["depth"] = self.depth
+        if self.support_mm is not None:
+            cols["support_mm"] = self.support_mm
         return cols
 
 
@@ -217,6 +225,7 @@ def fit_seam(
     if closed:
         gaps = np.append(gaps, period - tk[-1] + tk[0])
     max_gap = float(gaps.max()) if gaps.size else 0.0
+    support = _support(t_out, tk, period)
     root = curves[:, root_index]
     tan = np.gradient(root, t_out, axis=0)
     tan /= np.linalg.norm(tan, axis=1, keepdims=True)
@@ -239,7 +248,20 @@ def fit_seam(
         used=used,
         closed=closed,
         max_gap_mm=max_gap,
+        support_mm=support,
     )
+
+
+def _support(t_out: np.ndarray, tk: np.ndarray, period: float | None) -> np.ndarray:
+    """Distance (arc length) from each station to the nearest of the sorted profile positions
+    ``tk``; around the loop when ``period`` is given."""
+    j = np.clip(np.searchsorted(tk, t_out), 1, len(tk) - 1)
+    d = np.minimum(np.abs(t_out - tk[j - 1]), np.abs(tk[j] - t_out))
+    if period is not None:
+        # Across the loop's start: the first profile seen from the end and the last from the start.
+        d = np.minimum(d, np.abs(t_out - (tk[0] + period)))
+        d = np.minimum(d, np.abs(t_out - (tk[-1] - period)))
+    return d
 
 
 def path_deviation(path: SeamPath, reference: np.ndarray, point: int = 2) -> dict[str, float]:

@@ -43,7 +43,12 @@ def test_closed_path_recovers_a_circle_despite_noise_and_outliers():
     assert np.allclose(path.depth, 8.0, atol=0.4) and np.allclose(path.width, 6.0, atol=0.4)
     assert path.s[-1] == pytest.approx(2 * np.pi * 500 - 5.0, abs=6.0)
     cols = path.as_table()
-    assert {"s", "p3_x", "t_z", "a_x", "width", "depth"} <= set(cols)
+    assert {"s", "p3_x", "t_z", "a_x", "width", "depth", "support_mm"} <= set(cols)
+    # Profiles 7.85 mm apart, every 25th dropped (the first too): no station is farther than one
+    # step from a used profile, across the loop's start too.
+    step = 2 * np.pi * 500 / 400
+    assert path.support_mm.max() <= 1.01 * step
+    assert path.support_mm[0] == pytest.approx(step, rel=0.05)
 
 
 def test_open_path_and_errors():
@@ -55,6 +60,11 @@ def test_open_path_and_errors():
     holed = fit_seam(truth, valid=valid, closed=False)
     step = np.linalg.norm(truth[1, 2] - truth[0, 2])
     assert holed.max_gap_mm == pytest.approx(21 * step, rel=0.03)  # chords, not arcs
+    # Stations in the hole are bridged: the one in its middle is half the hole from a profile.
+    assert holed.support_mm.max() == pytest.approx(holed.max_gap_mm / 2, abs=2.0)
+    mid = np.argmax(holed.support_mm)
+    assert holed.s[mid] == pytest.approx(49.5 * step, rel=0.01)
+    assert np.median(holed.support_mm) < step / 2 + 1e-9
     with pytest.raises(ValueError, match="at least 8"):
         fit_seam(truth[:5])
     with pytest.raises(ValueError, match="spacing"):
@@ -73,3 +83,32 @@ def test_seam_from_a_simulated_joint_scan_follows_the_truth(tmp_path):
     seam = fit_seam(world, closed=True, spacing_mm=5.0)
     # a 90-pose scan (~50 mm between poses) is followed within a few hundredths of a millimetre
     assert path_deviation(seam, world[:, 2])["max_mm"] < 0.05
+
+
+def test_seam_cli_writes_the_path_and_refuses_a_bridged_one(tmp_path):
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+    from weldgroove.simulate.config import load_config
+    from weldgroove.simulate.generate import generate_dataset
+
+    scan = tmp_path / "joint.h5"
+    generate_dataset(load_config("test"), scan, 120, seed=1, scan="full")
+    out = tmp_path / "seam.csv"
+    res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out), "--spacing", "5"])
+    assert res.exit_code == 0, res.output
+    table = np.genfromtxt(out, delimiter=",", names=True)
+    assert table.dtype.names[-3:] == ("width", "depth", "support_mm")
+    assert np.all(np.diff(table["s"]) == pytest.approx(5.0))
+    assert "closed" in res.output and "column support_mm" in res.output
+    rms = float(res.output.split("rms ")[1].split(" mm")[0])
+    assert rms < 0.5  # measured 0.05 mm on this scan (120 poses round a 736 mm seam)
+    gap = float(res.output.split("usable profile: ")[1].split(" mm")[0])
+    assert table["support_mm"].max() <= gap / 2 + 5.0
+    # A longest gap above --max-gap: exit 2, one line, nothing written.
+    out2 = tmp_path / "refused.csv"
+    res = CliRunner().invoke(
+        app, ["seam", str(scan), "--out", str(out2), "--spacing", "5", "--max-gap", "0.5"]
+    )
+    assert res.exit_code == 2 and "more than --max-gap 0.5 mm; nothing written" in res.output
+    assert not out2.exists()

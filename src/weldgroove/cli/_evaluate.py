@@ -215,10 +215,19 @@ def seam(
         None, "--closed/--open", help="Closed loop (default: when the scan covers ≥ 350° of φ)."
     ),
     plot: Path | None = typer.Option(None, "--plot", help="Also draw the path (PNG)."),
+    max_gap: float | None = typer.Option(
+        None,
+        "--max-gap",
+        min=0.0,
+        help="Refuse (exit 2, nothing written) when the usable profiles leave a longer stretch of "
+        "the seam unmeasured, mm. Default: write the path; its column support_mm says how far "
+        "each station is from a measured profile.",
+    ),
 ) -> None:
     """Turn a scan of a joint into the robot's seam path: extract every profile's feature points,
     map them to world coordinates through the poses, fit smooth curves, and write the root-centre
-    path with its tangent, approach direction, groove width and depth.
+    path with its tangent, approach direction, groove width and depth, and per station the
+    distance to the nearest profile that was measured (status ok) rather than bridged.
 
     Example: weldgroove seam out/joint.h5 --out seam.csv --plot seam.png
     """
@@ -243,6 +252,12 @@ def seam(
             path = fit_seam(to_world(pts, ds.pose), valid=ok, closed=closed, spacing_mm=spacing)
         except ValueError as exc:
             raise UserError(f"{data}: {exc}") from None
+        if max_gap is not None and path.max_gap_mm > max_gap:
+            raise UserError(
+                f"{data}: the {path.used.sum()} usable profiles (of {len(ds)}) leave "
+                f"{path.max_gap_mm:.0f} mm of the seam unmeasured, more than --max-gap "
+                f"{max_gap:g} mm; nothing written"
+            )
         cols = path.as_table()
         out.parent.mkdir(parents=True, exist_ok=True)
         np.savetxt(
@@ -258,8 +273,11 @@ def seam(
             f"wrote {len(path.s)} stations over {path.s[-1]:.0f} mm ({kind}) "
             f"from {path.used.sum()} of {len(ds)} profiles to {out}"
         )
+        far = int(np.count_nonzero(path.support_mm > _FAR_MM))
         typer.echo(
-            f"longest stretch without a usable profile: {path.max_gap_mm:.0f} mm (bridged by the spline)"
+            f"longest stretch without a usable profile: {path.max_gap_mm:.0f} mm (bridged by the "
+            f"spline); {far} of {len(path.s)} stations lie more than {_FAR_MM:g} mm from a usable "
+            "profile (column support_mm)"
         )
         truth = to_world(ds.features, ds.pose)
         if np.isfinite(truth).all():
@@ -271,6 +289,10 @@ def seam(
         if plot is not None:
             _plot_seam(path, plot)
             typer.echo(f"wrote {plot}")
+
+
+#: Stations farther than this from a measured profile are counted in the seam summary, mm.
+_FAR_MM = 10.0
 
 
 def _plot_seam(path, out: Path) -> None:

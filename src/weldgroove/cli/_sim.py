@@ -51,7 +51,8 @@ def simulate(
 
     Example: weldgroove simulate --groove tjoint --n 2000 --out data/train.h5 --workers 2 --seed 1
 
-    A whole joint for the demo: weldgroove simulate --scan full --n 650 --out out/joint.h5
+    A whole joint as the demo scans it: weldgroove simulate --scan full --n 650 --distribution test
+    --out out/joint.h5
     """
     with user_errors():
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
