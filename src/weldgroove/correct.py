@@ -1,6 +1,6 @@
 """Iterative least-squares corner correction of feature-point estimates, with noise flagging.
 
-The paper's III-B-2, after the procedure of its reference [7] (``reference/ransac_baseline.md``
+The paper's III-B-2, after the procedure of its reference [7] (``docs/reference/ransac_baseline.md``
 §3.6–3.7). Starting from any estimate of the K feature points (the CNN's output, a RANSAC template)
 and the measured profile:
 

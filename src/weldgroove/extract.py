@@ -139,7 +139,7 @@ class ExtractorParams:
     max_bead_sagitta_mm, max_bead_concavity_mm : float
         A bead arc bulging more than this (convex) or sagging more than this (concave) over the
         chord P2–P4 is not ``ok``: root beads are convex by 0.3–2 mm or ground to concave by at most
-        0.5 mm (``reference/tjoint_geometry.md`` §7); a tighter arc is a toe fillet or reflections.
+        0.5 mm (``docs/reference/tjoint_geometry.md`` §7); a tighter arc is a toe fillet or reflections.
     max_edge_lever_mm : float
         T-joint: P5 is the brace wall's fitted line carried to the leg, so its error is about the
         wall fit's direction error times |P1–P5| / sin(angle at P5). Above this lever the result

@@ -4,7 +4,7 @@ Sensor frame (DESIGN.md): x along the laser line, z the distance from the sensor
 axis (growing away from it); the laser plane is the sensor's y = 0 plane. A profile is an (M, 2)
 array of [x, z] in mm in column order, NaN for an invalid point.
 
-The default is a Micro-Epsilon scanCONTROL 2610-100 (``../shared/reference/scanner.md``): 640
+The default is a Micro-Epsilon scanCONTROL 2610-100 (``docs/reference/scanner.md``): 640
 columns, an extended z range of 125–390 mm (midrange 250 mm), a trapezoidal field 83 mm wide at
 z = 190 mm and 143.5 mm wide at z = 390 mm, 0.005 mm quantisation. The two widths place the fan's
 virtual origin at z ≈ −84 mm on the optical axis, so the point spacing is ≈ 0.16 mm at midrange.

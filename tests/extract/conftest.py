@@ -1,6 +1,6 @@
 """Constructed grooves with exactly known feature points, scanned with the exact 2D scanner.
 
-``tjoint_groove`` follows the cross-section recipe of ``reference/tjoint_geometry.md`` §7 (leg
+``tjoint_groove`` follows the cross-section recipe of ``docs/reference/tjoint_geometry.md`` §7 (leg
 ellipse arc, brace root face, bevel, outer wall, circular root bead); ``vgroove_groove`` a single-V
 butt joint. Both return the profile, the true points (K, 2) and the polyline.
 """

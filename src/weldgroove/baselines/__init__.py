@@ -1,7 +1,7 @@
 """Baselines behind the common extractor interface (issue 5).
 
 - :class:`RansacExtractor` — RANSAC groove parametrisation after Cibicik et al. (Sensors 2021),
-  reconstructed in ``shared/reference/ransac_baseline.md``; ``conventional=True`` gives the plain
+  reconstructed in ``docs/reference/ransac_baseline.md``; ``conventional=True`` gives the plain
   sequential-RANSAC comparator of its §3.9.
 - :class:`DerivativeExtractor` — the labeller's second-derivative corner detector run on raw
   profiles, the naive baseline.

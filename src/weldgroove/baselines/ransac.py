@@ -2,7 +2,7 @@
 
 A reconstruction of Cibicik, Tingelstad, Egeland, "Laser Scanning and Parametrization of Weld
 Grooves with Reflective Surfaces" (Sensors 21(14):4791, 2021) after
-``shared/reference/ransac_baseline.md`` (section numbers below refer to it), and the "conventional
+``docs/reference/ransac_baseline.md`` (section numbers below refer to it), and the "conventional
 RANSAC" comparator of its §3.9. ``docs/baselines.md`` lists what differs from the reference.
 
 Pipeline of :class:`RansacExtractor` for one profile (M, 2):

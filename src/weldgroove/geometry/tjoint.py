@@ -1,6 +1,6 @@
 """Tubular T/Y joint: saddle curve, dihedral angle, section frames and the prepared groove.
 
-Frames and formulas follow ``shared/reference/tjoint_geometry.md`` §1–§7. The chord (leg) axis is
+Frames and formulas follow ``docs/reference/tjoint_geometry.md`` §1–§7. The chord (leg) axis is
 world x, the leg surface y² + z² = R², the brace on the +z side with axis
 a = (cos θ, 0, sin θ) through (0, e, 0). φ is the brace circumferential angle from the heel crown
 (φ = 0, acute side, ψ = θ) through the saddle (φ = ±90°) to the toe crown (φ = 180°).

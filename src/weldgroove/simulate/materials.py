@@ -1,6 +1,6 @@
 """Surface materials and their reflectance (BRDF): diffuse lobe plus an anisotropic glossy lobe.
 
-Values follow ``shared/reference/tjoint_geometry.md`` §8.5 (proposals, unverified): a ground bevel
+Values follow ``docs/reference/tjoint_geometry.md`` §8.5 (proposals, unverified): a ground bevel
 is glossy and anisotropic (smooth along the grinding lay, rough across it) with a small diffuse
 part; mill-scale on the leg is mostly diffuse; the rippled, oxidised root bead is mostly diffuse
 with sparse glints.

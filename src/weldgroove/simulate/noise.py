@@ -1,6 +1,6 @@
 """What a real scanner reports: reflections, multi-peak selection, speckle, dropouts and spikes.
 
-The model follows the physics of ``shared/reference/tjoint_geometry.md`` §8 and the parametric
+The model follows the physics of ``docs/reference/tjoint_geometry.md`` §8 and the parametric
 ranges of §10; every parameter is a named field of :class:`ReflectionConfig`.
 
 Per column the sensor sees one or more intensity peaks (*candidates*):
