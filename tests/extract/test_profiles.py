@@ -70,6 +70,43 @@ def test_csv_wide_with_pitch_and_zero_invalid(tmp_path):
         read_profiles(f)
 
 
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        ("comma.csv", "profile,x,z\na,-1.5,250.25\na,0.5,\nb,2,251.5\n"),
+        ("excel_de.csv", "profile;x;z\na;-1,5;250,25\na;0,5;\nb;2;251,5\n"),
+        ("semicolon_point.csv", "profile;x;z\na;-1.5;250.25\na;0.5;nan\nb;2;251.5\n"),
+        ("tabs.tsv", "profile\tx\tz\na\t-1.5\t250.25\na\t0.5\t\nb\t2\t251.5\n"),
+        ("windows.csv", "\ufeffprofile,x,z\r\na,-1.5,250.25\r\na,0.5,inf\r\nb,2,251.5\r\n"),
+        ("quoted.csv", '"profile","x","z"\n"a","-1.5","250.25"\n"a","0.5",""\n"b","2","251.5"\n'),
+    ],
+)
+def test_csv_long_as_spreadsheets_write_it(tmp_path, name, text):
+    """Byte-order mark, CRLF, ';' or tab delimiters with decimal commas, quoted cells: the same
+    two profiles."""
+    path = tmp_path / name
+    path.write_bytes(text.encode("utf-8"))
+    ps = read_profiles(path, units="mm")
+    assert ps.fmt == "csv-long" and ps.names == ("a", "b")
+    want = np.array([[[-1.5, 250.25], [np.nan, np.nan]], [[2.0, 251.5], [np.nan, np.nan]]])
+    np.testing.assert_array_equal(ps.profiles, want)
+
+
+def test_csv_wide_with_semicolons_and_decimal_commas(tmp_path):
+    path = tmp_path / "wide.csv"
+    path.write_text("z1;z2;z3\n250,5;251,25;\n0;252;253,75\n")
+    ps = read_profiles(path, x_pitch=0.5, zero_invalid=True, units="mm")
+    assert ps.fmt == "csv-wide"
+    np.testing.assert_array_equal(
+        ps.profiles[..., 1], [[250.5, 251.25, np.nan], [np.nan, 252, 253.75]]
+    )
+    np.testing.assert_array_equal(ps.profiles[1, :, 0], [np.nan, 0.0, 0.5])  # x pitch 0.5, centred
+    bad = tmp_path / "bad.csv"
+    bad.write_text("profile;x;z\na;1,2,3;250\n")
+    with pytest.raises(ProfileFileError, match=r"bad.csv:2: x value '1,2,3' is not a number"):
+        read_profiles(bad)
+
+
 def test_npy_single_and_stack(tmp_path):
     p = _profile()
     p[5] = [0.0, 0.0]

@@ -6,6 +6,9 @@ Readers return a :class:`ProfileSet`: profiles (N, M, 2) float64 in mm in the pr
 - **CSV long**: header ``profile,x,z`` (optional ``intensity``), one row a point, profile ids in
   any text; rows of one profile need not be contiguous, points keep their file order; profiles of
   different lengths are padded with invalid points to the longest.
+- Either CSV as spreadsheets write it too: a UTF-8 byte-order mark and CRLF line ends are accepted,
+  and the delimiter is the first line's ``;`` or tab when it has one (``,`` otherwise); with ``;``
+  or tab, a decimal comma (``12,5``) reads as a decimal point. ``.tsv`` files are tab-separated.
 - **CSV wide**: one profile a row of z values (an optional non-numeric header line is skipped);
   x is made from ``x_pitch``: x_j = (j − (M − 1)/2)·pitch, centred on the optical axis.
 - **NumPy** ``.npy``: (M, 2) or (N, M, 2).
@@ -124,27 +127,41 @@ def apply_conventions(
     return p, units
 
 
+_TEXT = {"encoding": "utf-8-sig", "newline": ""}  # a spreadsheet's byte-order mark is dropped
+
+
+def _delimiter(path: Path) -> str:
+    """The CSV delimiter: ``;`` or tab when the first line has one, else ``,``."""
+    with path.open("r", errors="replace", **_TEXT) as fh:
+        first = fh.readline()
+    if path.suffix.lower() == ".tsv" or ("\t" in first and ";" not in first):
+        return "\t"
+    return ";" if ";" in first else ","
+
+
 def _sniff(path: Path) -> str:
     suf = path.suffix.lower()
     if suf == ".npy":
         return "npy"
     if suf in (".h5", ".hdf5"):
         return "h5"
-    if suf in (".csv", ".txt"):
-        with path.open("r", encoding="utf-8", errors="replace", newline="") as fh:
+    if suf in (".csv", ".txt", ".tsv"):
+        with path.open("r", errors="replace", **_TEXT) as fh:
             first = fh.readline()
-        cells = [c.strip().lower() for c in first.split(",")]
+        cells = [c.strip().strip('"').lower() for c in first.split(_delimiter(path))]
         return "csv-long" if cells[:1] == ["profile"] else "csv-wide"
     raise ProfileFileError(
         f"{path}: cannot tell the format from the suffix {suf or '(none)'!r}; "
-        "use .csv, .npy, .h5 or name the format"
+        "use .csv, .tsv, .npy, .h5 or name the format"
     )
 
 
-def _float(cell: str, path: Path, line: int, col: str) -> float:
+def _float(cell: str, path: Path, line: int, col: str, decimal_comma: bool = False) -> float:
     c = cell.strip()
     if c == "" or c.lower() in ("nan", "-nan"):
         return math.nan
+    if decimal_comma:
+        c = c.replace(",", ".")
     try:
         return float(c)
     except ValueError:
@@ -152,8 +169,10 @@ def _float(cell: str, path: Path, line: int, col: str) -> float:
 
 
 def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
-    with path.open("r", encoding="utf-8", newline="") as fh:
-        reader = csv.reader(fh)
+    delim = _delimiter(path)
+    comma = delim != ","
+    with path.open("r", **_TEXT) as fh:
+        reader = csv.reader(fh, delimiter=delim)
         try:
             header = next(reader)
         except StopIteration:
@@ -162,7 +181,7 @@ def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
         for need in ("profile", "x", "z"):
             if need not in cols:
                 raise ProfileFileError(
-                    f"{path}:1: header {','.join(header)!r} lacks the column {need!r} "
+                    f"{path}:1: header {delim.join(header)!r} lacks the column {need!r} "
                     "(CSV long needs profile,x,z[,intensity])"
                 )
         ip, ix, iz = cols.index("profile"), cols.index("x"), cols.index("z")
@@ -177,8 +196,8 @@ def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
             name = row[ip].strip()
             if not name:
                 raise ProfileFileError(f"{path}:{line}: empty profile id")
-            x = _float(row[ix], path, line, "x")
-            z = _float(row[iz], path, line, "z")
+            x = _float(row[ix], path, line, "x", comma)
+            z = _float(row[iz], path, line, "z", comma)
             order.setdefault(name, []).append((x, z))
     if not order:
         raise ProfileFileError(f"{path}:2: no data rows after the header")
@@ -198,8 +217,10 @@ def _read_wide(path: Path, x_pitch: float | None) -> tuple[np.ndarray, tuple[str
         raise ProfileFileError(f"{path}: x pitch must be a positive number of mm, got {x_pitch}")
     rows: list[list[float]] = []
     names: list[str] = []
-    with path.open("r", encoding="utf-8", newline="") as fh:
-        reader = csv.reader(fh)
+    delim = _delimiter(path)
+    comma = delim != ","
+    with path.open("r", **_TEXT) as fh:
+        reader = csv.reader(fh, delimiter=delim)
         width = None
         for row in reader:
             line = reader.line_num
@@ -207,8 +228,12 @@ def _read_wide(path: Path, x_pitch: float | None) -> tuple[np.ndarray, tuple[str
                 continue
             if line == 1:
                 try:
-                    [float(c) for c in row if c.strip() and c.strip().lower() != "nan"]
-                except ValueError:
+                    [
+                        _float(c, path, line, "", comma)
+                        for c in row
+                        if c.strip() and c.strip().lower() != "nan"
+                    ]
+                except ProfileFileError:
                     continue  # a header line
             if width is None:
                 width = len(row)
@@ -216,7 +241,9 @@ def _read_wide(path: Path, x_pitch: float | None) -> tuple[np.ndarray, tuple[str
                 raise ProfileFileError(
                     f"{path}:{line}: {len(row)} values, the first profile row has {width}"
                 )
-            rows.append([_float(c, path, line, f"column {j + 1}") for j, c in enumerate(row)])
+            rows.append(
+                [_float(c, path, line, f"column {j + 1}", comma) for j, c in enumerate(row)]
+            )
             names.append(str(len(names)))
     if not rows:
         raise ProfileFileError(f"{path}:1: no profile rows")
