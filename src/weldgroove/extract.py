@@ -570,6 +570,8 @@ class FeatureExtractor:
         self.method = method
         self.mirror = bool(mirror)
         self.params = params or ExtractorParams()
+        # The network's input has this many bins; a profile with fewer points cannot be encoded.
+        self._min_columns = int(getattr(getattr(model, "encoding", None), "length", 0) or 0)
         warmup()
 
     @classmethod
@@ -598,6 +600,8 @@ class FeatureExtractor:
         p, m, n_valid, msg = prepare_profile(profile, self.mirror, prm.max_abs_mm)
         if p is None:
             return self._fail(Status.INVALID_INPUT, k, m, msg, t0)
+        if m < self._min_columns:
+            return self._fail(Status.INVALID_INPUT, k, m, self._short_message(m), t0)
         if n_valid < prm.min_valid_points:
             return self._fail(
                 Status.TOO_FEW_POINTS,
@@ -649,6 +653,9 @@ class FeatureExtractor:
             if p is None:
                 out[i] = self._fail(Status.INVALID_INPUT, k, m, msg, t0)
                 continue
+            if m < self._min_columns:
+                out[i] = self._fail(Status.INVALID_INPUT, k, m, self._short_message(m), t0)
+                continue
             if n_valid < prm.min_valid_points:
                 out[i] = self._fail(
                     Status.TOO_FEW_POINTS,
@@ -676,6 +683,12 @@ class FeatureExtractor:
         return [r for r in out if r is not None]
 
     # ------------------------------------------------------------------------------------------
+    def _short_message(self, m: int) -> str:
+        return (
+            f"profile has {m} points; the network's input encoding needs at least "
+            f"{self._min_columns} (a scanner with fewer points per profile needs its own model)"
+        )
+
     def _fail(self, status: Status, k: int, m: int, msg: str, t0: float) -> GrooveFeatures:
         ms = (time.perf_counter() - t0) * 1e3
         return failed(

@@ -229,6 +229,42 @@ def test_random_arrays_get_a_documented_outcome(garbage_fx, arr):
     _check(garbage_fx(arr), len(arr))
 
 
+@pytest.fixture(scope="module")
+def shipped_fx():
+    return FeatureExtractor.pretrained("tjoint-v1")
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    arr=hnp.arrays(
+        dtype=st.sampled_from([np.float64, np.float32]),
+        shape=st.tuples(st.integers(0, 700), st.just(2)),
+        elements=st.one_of(st.floats(-500, 500, width=32), st.just(np.nan)),
+    )
+)
+def test_random_arrays_through_the_shipped_network(shipped_fx, arr):
+    """The real network has its own limits (at least 128 columns to encode): a documented
+    outcome for every array, alone and inside a batch."""
+    _check(shipped_fx(arr), len(arr))
+    res = shipped_fx.batch([arr, np.full((640, 2), np.nan)])
+    _check(res[0], len(arr))
+    assert res[1].status is Status.TOO_FEW_POINTS
+
+
+def test_a_profile_too_short_for_the_network_is_invalid_input(shipped_fx):
+    x = np.linspace(-10, 10, 100)
+    short = np.c_[x, 250 + np.abs(x)]  # 100 valid points: more than min_valid_points
+    res = shipped_fx(short)
+    assert res.status is Status.INVALID_INPUT and "at least 128" in res.message
+    assert res.noise_mask.shape == (100,)
+    good = np.c_[np.linspace(-10, 10, 640), 250 + np.abs(np.linspace(-10, 10, 640))]
+    out = shipped_fx.batch([good, short, good])
+    assert [r.status for r in out][1] is Status.INVALID_INPUT
+    np.testing.assert_array_equal(out[0].points, out[2].points)
+
+
 @settings(
     max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
