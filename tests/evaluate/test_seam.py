@@ -103,8 +103,16 @@ def test_seam_cli_writes_the_path_and_refuses_a_bridged_one(tmp_path):
     assert "closed" in res.output and "column support_mm" in res.output
     rms = float(res.output.split("rms ")[1].split(" mm")[0])
     assert rms < 0.5  # measured 0.05 mm on this scan (120 poses round a 736 mm seam)
-    gap = float(res.output.split("usable profile: ")[1].split(" mm")[0])
+    gap = float(res.output.split("without a used profile: ")[1].split(" mm")[0])
     assert table["support_mm"].max() <= gap / 2 + 5.0
+    used = int(res.output.split("from ")[1].split(" of")[0])
+    n_ok = int(res.output.split("profiles (")[1].split(" ok")[0])
+    assert used > n_ok  # low_confidence profiles are fitted too by default
+    res = CliRunner().invoke(
+        app, ["seam", str(scan), "--out", str(tmp_path / "ok.csv"), "--spacing", "5", "--only-ok"]
+    )
+    assert res.exit_code == 0, res.output
+    assert f"from {n_ok} of 120 profiles ({n_ok} ok, 0 low_confidence)" in res.output
     # A longest gap above --max-gap: exit 2, one line, nothing written.
     out2 = tmp_path / "refused.csv"
     res = CliRunner().invoke(
