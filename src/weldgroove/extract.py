@@ -177,6 +177,15 @@ class ExtractorParams:
     max_last_move_mm : float
         A correction that hit its iteration cap is still ``ok`` if its last round moved no corner
         more than this (a limit cycle between two point assignments, well inside the accuracy).
+    spike_mm : float
+        A valid point farther than this in z from the median of itself and its three valid
+        neighbours on either side is reflection noise before anything else sees it: left out of
+        the network's input and the fits, and set in ``noise_mask``. No groove surface jumps that
+        far within half a millimetre of x; a scanner's far outliers do, and one of them in the
+        network's input was enough to throw its estimate off (one +1000 mm point per profile: 13 %
+        ``ok`` instead of 67 % on a T-joint tuning set; ten at +100 mm: 15 %; with the filter 67 %
+        and 66 %). 60 mm leaves the calibrated simulator's own profiles untouched (one point in
+        1,000 profiles); ``math.inf`` turns it off.
     """
 
     correction: CorrectionParams = field(default_factory=CorrectionParams)
@@ -203,6 +212,7 @@ class ExtractorParams:
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
     retry_shift_mm: float = 0.0
+    spike_mm: float = 60.0
 
     def __post_init__(self) -> None:
         if self.min_valid_points < 3:
@@ -223,6 +233,10 @@ class ExtractorParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"ExtractorParams.{name} must be finite and > 0, got {v}")
+        if not self.spike_mm > 0:
+            raise ValueError(
+                f"ExtractorParams.spike_mm must be > 0 (inf: off), got {self.spike_mm}"
+            )
         for name in (
             "flat_share",
             "min_side_coverage",
@@ -298,6 +312,44 @@ def _sanitise(src, max_abs, mirror):
             p[i, 0] = np.nan
             p[i, 1] = np.nan
     return p, n_valid
+
+
+@njit(cache=True, nogil=True)
+def _despike(p, tau, half, mask):
+    """Set to NaN (in place) each valid point of ``p`` farther than ``tau`` in z from every one of
+    its ``half`` nearest valid neighbours on either side (an isolated far point); mark it in
+    ``mask``. Returns the number of points removed.
+
+    The largest z step between consecutive valid points comes first: a point can only be that
+    isolated when some step exceeds ``tau``."""
+    m = p.shape[0]
+    idx = np.empty(m, np.int64)
+    n = 0
+    jump = 0.0
+    for i in range(m):
+        if p[i, 1] == p[i, 1]:
+            if n > 0:
+                jump = max(jump, abs(p[i, 1] - p[idx[n - 1], 1]))
+            idx[n] = i
+            n += 1
+    if jump <= tau or n < 2:
+        return 0
+    hits = 0
+    for a in range(n):
+        za = p[idx[a], 1]
+        alone = True
+        for b in range(max(a - half, 0), min(a + half + 1, n)):
+            if b != a and abs(za - p[idx[b], 1]) <= tau:
+                alone = False
+                break
+        if alone:
+            mask[idx[a]] = True
+            hits += 1
+    for i in range(m):
+        if mask[i]:
+            p[i, 0] = np.nan
+            p[i, 1] = np.nan
+    return hits
 
 
 def _inner_segments(groove: GrooveType) -> tuple[str, ...]:
@@ -602,6 +654,8 @@ class FeatureExtractor:
             return self._fail(Status.INVALID_INPUT, k, m, msg, t0)
         if m < self._min_columns:
             return self._fail(Status.INVALID_INPUT, k, m, self._short_message(m), t0)
+        spikes = np.zeros(m, np.bool_)
+        n_valid -= _despike(p, prm.spike_mm, 3, spikes)
         if n_valid < prm.min_valid_points:
             return self._fail(
                 Status.TOO_FEW_POINTS,
@@ -618,7 +672,7 @@ class FeatureExtractor:
                 f"{type(self.model).__name__}.predict returned shape {initial.shape}, "
                 f"expected {(1, k, 2)}"
             )
-        res = self._finish(p, initial[0], n_valid, (t1 - t0) * 1e3, (t2 - t1) * 1e3)
+        res = self._finish(p, initial[0], n_valid, (t1 - t0) * 1e3, (t2 - t1) * 1e3, spikes)
         res.timings_ms["total"] = (time.perf_counter() - t0) * 1e3
         return res
 
@@ -656,6 +710,8 @@ class FeatureExtractor:
             if m < self._min_columns:
                 out[i] = self._fail(Status.INVALID_INPUT, k, m, self._short_message(m), t0)
                 continue
+            spikes = np.zeros(m, np.bool_)
+            n_valid -= _despike(p, prm.spike_mm, 3, spikes)
             if n_valid < prm.min_valid_points:
                 out[i] = self._fail(
                     Status.TOO_FEW_POINTS,
@@ -665,7 +721,9 @@ class FeatureExtractor:
                     t0,
                 )
                 continue
-            ready.setdefault(len(p), []).append((i, p, n_valid, (time.perf_counter() - t0) * 1e3))
+            ready.setdefault(len(p), []).append(
+                (i, p, n_valid, (time.perf_counter() - t0) * 1e3, spikes)
+            )
         for group in ready.values():
             stack = np.stack([g[1] for g in group])
             t0 = time.perf_counter()
@@ -676,8 +734,8 @@ class FeatureExtractor:
                     f"{type(self.model).__name__}.predict returned shape {initial.shape}, "
                     f"expected {(len(group), k, 2)}"
                 )
-            for (i, p, n_valid, prep_ms), init in zip(group, initial, strict=True):
-                out[i] = self._finish(p, init, n_valid, prep_ms, cnn_ms)
+            for (i, p, n_valid, prep_ms, spikes), init in zip(group, initial, strict=True):
+                out[i] = self._finish(p, init, n_valid, prep_ms, cnn_ms, spikes)
         if len(items) == 1 and out[0] is not None:
             out[0].timings_ms["total"] = (time.perf_counter() - t_start) * 1e3
         return [r for r in out if r is not None]
@@ -707,7 +765,13 @@ class FeatureExtractor:
         return ""
 
     def _finish(
-        self, p: np.ndarray, init: np.ndarray, n_valid: int, prep_ms: float, cnn_ms: float
+        self,
+        p: np.ndarray,
+        init: np.ndarray,
+        n_valid: int,
+        prep_ms: float,
+        cnn_ms: float,
+        spikes: np.ndarray | None = None,
     ) -> GrooveFeatures:
         t0 = time.perf_counter()
         groove = self.groove
@@ -755,6 +819,8 @@ class FeatureExtractor:
                 status, msg = Status.NO_GROOVE, flat
         points = corr.points if self.method == "cnn" else init.copy()
         noise = corr.noise_mask
+        if spikes is not None and spikes.any():
+            noise = noise | spikes
         initial = init.copy()
         if self.mirror:
             points = points.copy()

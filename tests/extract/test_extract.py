@@ -161,6 +161,31 @@ def test_constructor_checks(oracle):
         make_extractor("magic")
     with pytest.raises(ValueError, match="min_valid_points"):
         ExtractorParams(min_valid_points=1)
+    with pytest.raises(ValueError, match="spike_mm"):
+        ExtractorParams(spike_mm=0.0)
+
+
+def test_isolated_far_points_are_flagged_and_left_out(groove, oracle):
+    """Points more than spike_mm from all their neighbours are noise before anything sees them:
+    a lone far point and a lone point in front of the surface; a real step of the surface (the
+    constructed groove's deepest jump between columns) is left alone."""
+    g, p = groove
+    q = p.copy()
+    valid = np.flatnonzero(np.isfinite(q[:, 1]))
+    far, near = valid[100], valid[400]
+    q[far, 1] += 1000.0
+    q[near, 1] -= 80.0
+    seen = q.copy()
+    seen[[far, near]] = np.nan  # what the estimator must be given
+    est = oracle(0.3)
+    est.add(seen, g.truth)
+    est.add(p, g.truth)
+    fx = FeatureExtractor(model=est)
+    res, ref = fx(q), fx(p)
+    assert res.noise_mask[far] and res.noise_mask[near]
+    assert res.noise_mask.sum() == ref.noise_mask.sum() + 2
+    np.testing.assert_allclose(res.points, ref.points, atol=0.01)
+    assert np.nanmax(np.abs(np.diff(p[valid, 1]))) < 60.0  # the filter's 60 mm is not a real step
 
 
 def test_make_extractor_builds_baselines(make_tjoint, make_vgroove):

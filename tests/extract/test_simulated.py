@@ -212,3 +212,42 @@ def test_shipped_models_off_the_calibrated_default(name, config, limit, tmp_path
         fx.groove.point_names,
     )
     assert m["inner"]["mean_mm"] < limit, m["inner"]
+
+
+def test_isolated_far_points_are_noise_before_the_network_sees_them(simulated):
+    """One point 1000 mm off (a scanner's far outlier) in each profile: without the spike filter
+    the network's estimate is thrown off (measured: inner mean 5.13 mm, 2 of 30 ok); with it the
+    result is that of the clean profile less one point (measured: inner mean 0.134 mm as clean,
+    29 of 30 statuses the same, points within 0.03 mm but one at 0.48) and the far point is in
+    ``noise_mask``."""
+    import math
+
+    from weldgroove.extract import ExtractorParams
+
+    _, ds = simulated
+    profiles = np.asarray(ds.profiles[:30], float)
+    truth = np.asarray(ds.features[:30], float)
+    spiked = profiles.copy()
+    rng = np.random.default_rng(3)
+    where = []
+    for q in spiked:
+        j = rng.choice(np.flatnonzero(np.isfinite(q[:, 1])))
+        q[j, 1] += 1000.0
+        where.append(j)
+    fx = FeatureExtractor.pretrained("tjoint-v1")
+    clean = fx.batch(profiles)
+    res = fx.batch(spiked)
+    off = FeatureExtractor.pretrained("tjoint-v1", params=ExtractorParams(spike_mm=math.inf))
+    unfiltered = off.batch(spiked)
+    assert all(r.noise_mask[j] for r, j in zip(res, where, strict=True))
+    assert sum(r.status == c.status for r, c in zip(res, clean, strict=True)) >= 27
+    diff = [np.abs(r.points - c.points).max() for r, c in zip(res, clean, strict=True)]
+    assert np.median(diff) < 0.01 and max(diff) < 1.0
+
+    def inner(results):
+        pts = np.stack([r.points for r in results])
+        return np.nanmean(np.hypot(*(pts - truth).transpose(2, 0, 1))[:, [1, 3]])
+
+    assert abs(inner(res) - inner(clean)) < 0.02
+    assert inner(unfiltered) > 1.0
+    assert sum(r.ok for r in unfiltered) < sum(r.ok for r in res) / 2
