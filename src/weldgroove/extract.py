@@ -183,7 +183,7 @@ class ExtractorParams:
         the network's input and the fits, and set in ``noise_mask``. No groove surface jumps that
         far within half a millimetre of x; a scanner's far outliers do, and one of them in the
         network's input was enough to throw its estimate off (one +1000 mm point per profile: 13 %
-        ``ok`` instead of 67 % on a T-joint tuning set; ten at +100 mm: 15 %; with the filter 67 %
+        ``ok`` instead of 67 % on the T-joint selection set of seed 5151; ten at +100 mm: 15 %; with the filter 67 %
         and 66 %). 60 mm leaves the calibrated simulator's own profiles untouched (one point in
         1,000 profiles); ``math.inf`` turns it off.
     """
