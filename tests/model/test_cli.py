@@ -224,3 +224,26 @@ def test_data_command_remakes_the_stored_config_or_is_none():
     odd["config"]["generator"]["poses_per_scene"] = 3
     assert simulate_command(odd) is None
     assert simulate_command({"path": "d.h5"}) is None
+
+
+def test_a_failed_export_leaves_the_model_there_as_it_was(files):
+    runner = CliRunner()
+    run = files / "run-keep"
+    base = ["train", "--data", str(files / "train.h5"), "--out", str(run), "--epochs", "1"]
+    assert runner.invoke(app, [*base, "--batch-size", "32", "--no-progress"]).exit_code == 0
+    out = files / "keep" / "keep-v1.onnx"
+    res = runner.invoke(app, ["export", str(run), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    before = out.read_bytes(), out.with_suffix(".json").read_bytes()
+    bad = files / "flipped.h5"
+    data = bytearray((files / "test.h5").read_bytes())
+    for i in range(2048, len(data), 101):
+        data[i] ^= 0xA5
+    bad.write_bytes(bytes(data))
+    for test_data in (files / "missing.h5", bad):
+        res = runner.invoke(
+            app, ["export", str(run), "--out", str(out), "--test-data", str(test_data)]
+        )
+        assert res.exit_code == 2 and test_data.name in res.output, res.output
+        assert (out.read_bytes(), out.with_suffix(".json").read_bytes()) == before
+        assert sorted(p.name for p in out.parent.iterdir()) == ["keep-v1.json", "keep-v1.onnx"]

@@ -96,3 +96,39 @@ def test_missing_truncated_corrupted_and_wrong_schema(tmp_path):
         f.attrs["n"] = 4
     with pytest.raises(DatasetError, match="expected 4"):
         load_dataset(q)
+
+
+@pytest.mark.parametrize(("start", "step"), [(512, 7), (2048, 101), (30_000, 13)])
+def test_flipped_bytes_inside_the_file_are_a_dataset_error(tmp_path, start, step):
+    """Damage past the superblock (a bad symbol table, a misaligned message: h5py raises
+    RuntimeError or KeyError there, not OSError) is reported like a truncated file."""
+    p = tmp_path / "d.h5"
+    _write(p, [_rows(40)])
+    data = bytearray(p.read_bytes())
+    for i in range(start, len(data), step):
+        data[i] ^= 0xA5
+    bad = tmp_path / "flipped.h5"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(DatasetError, match=r"flipped\.h5: .*(corrupted|truncated)"):
+        load_dataset(bad)
+    with pytest.raises(DatasetError, match=r"flipped\.h5"):
+        read_attrs(bad)
+
+
+def test_arrays_of_the_wrong_shape_or_type_are_refused(tmp_path):
+    p = tmp_path / "shape.h5"
+    _write(p, [_rows(3)])
+    with h5py.File(p, "a") as f:
+        del f["profiles"]
+        f["profiles"] = np.zeros((3, 640, 3), np.float32)
+    with pytest.raises(
+        DatasetError, match=r"'profiles' has shape \(3, 640, 3\), expected \(N, M, 2\)"
+    ):
+        load_dataset(p)
+    q = tmp_path / "dtype.h5"
+    _write(q, [_rows(3)])
+    with h5py.File(q, "a") as f:
+        del f["pose"]
+        f["pose"] = np.array([b"x"] * 3)
+    with pytest.raises(DatasetError, match="'pose' holds"):
+        load_dataset(q)

@@ -129,6 +129,23 @@ def _check(path: Path, f) -> int:
     for name in _ARRAYS:
         if name in f and f[name].shape[0] != n:
             raise DatasetError(path, f"dataset {name!r} has {f[name].shape[0]} rows, expected {n}")
+    for name in _ARRAYS:
+        if name not in f:
+            continue
+        d = f[name]
+        if d.dtype.kind not in "fiu":
+            raise DatasetError(path, f"dataset {name!r} holds {d.dtype}, not numbers")
+        want = (4, 4) if name == "pose" else (None, 2)
+        tail = d.shape[1:]
+        if len(tail) != 2 or (want[0] is not None and tail[0] != want[0]) or tail[1] != want[1]:
+            shape = (
+                "(N, 4, 4)"
+                if name == "pose"
+                else "(N, M, 2)"
+                if "profile" in name or name == "ideal"
+                else "(N, K, 2)"
+            )
+            raise DatasetError(path, f"dataset {name!r} has shape {d.shape}, expected {shape}")
     if "meta" in f:
         for k, v in f["meta"].items():
             if v.shape[0] != n:
@@ -139,9 +156,14 @@ def _check(path: Path, f) -> int:
 def read_attrs(path: str | os.PathLike) -> dict:
     """File attributes, decoded (``scanner`` → ScannerSpec, ``config`` / ``point_names`` → JSON)."""
     path = Path(path)
-    with _open(path) as f:
-        _check(path, f)
-        return _decode_attrs(path, f)
+    try:
+        with _open(path) as f:
+            _check(path, f)
+            return _decode_attrs(path, f)
+    except (RuntimeError, KeyError, ValueError, TypeError) as exc:
+        if isinstance(exc, DatasetError):
+            raise
+        raise DatasetError(path, f"corrupted HDF5 structure ({exc})") from None
 
 
 def _decode_attrs(path: Path, f) -> dict:
@@ -174,6 +196,16 @@ def load_dataset(path: str | os.PathLike, indices=None) -> Dataset:
         For a missing, truncated, corrupted or wrong-schema file.
     """
     path = Path(path)
+    try:
+        return _load(path, indices)
+    except (RuntimeError, KeyError, ValueError, TypeError) as exc:
+        # h5py's errors for a damaged file structure (a bad symbol table, a broken B-tree)
+        if isinstance(exc, DatasetError):
+            raise
+        raise DatasetError(path, f"corrupted HDF5 structure ({exc})") from None
+
+
+def _load(path: Path, indices) -> Dataset:
     with _open(path) as f:
         n = _check(path, f)
         attrs = _decode_attrs(path, f)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import logging
+import os
+import tempfile
 import warnings
 from pathlib import Path
 from typing import Any
@@ -162,13 +164,34 @@ def export_run(
     ModelCard
         The card written beside the ONNX file.
     """
-    from .runtime import OnnxGrooveModel
-
     ckpt_path = resolve_checkpoint(run, which)
     ckpt = load_checkpoint(ckpt_path)
+    out = Path(out)
+    data = None
+    if test_data is not None:  # read (and check) before anything is written
+        data = load_training_data(test_data, test_labels, max_test_profiles)  # type: ignore[arg-type]
+        if data.groove_type != ckpt["groove_type"]:
+            raise ValueError(
+                f"{test_data}: groove type {data.groove_type!r}, the model is for "
+                f"{ckpt['groove_type']!r}"
+            )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # Both files are made in a scratch folder beside ``out`` and moved into place only when the
+    # export (and the held-out evaluation) succeeded: a failed export leaves a model there as it was.
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{out.stem}.export-") as scratch:
+        tmp = Path(scratch) / out.name
+        card = _export_to(ckpt, run, which, tmp, data, test_data, test_labels, command)
+        os.replace(tmp, out)
+        os.replace(tmp.with_suffix(".json"), out.with_suffix(".json"))
+    return card
+
+
+def _export_to(ckpt, run, which, out: Path, data, test_data, test_labels, command) -> ModelCard:
+    """:func:`export_run`'s work, writing ``out`` and its card; ``data`` the loaded test set."""
+    from .runtime import OnnxGrooveModel
+
     model = build_model(ckpt)
     enc = EncodingConfig.from_dict(ckpt["encoding"])
-    out = Path(out)
     opset = export_onnx(model, out, enc.length)
 
     k = int(ckpt["num_points"])
@@ -213,13 +236,7 @@ def export_run(
     write_card(card, card_path)
 
     onnx_model = OnnxGrooveModel.load(out)
-    if test_data is not None:
-        data = load_training_data(test_data, test_labels, max_test_profiles)  # type: ignore[arg-type]
-        if data.groove_type != card.groove_type:
-            raise ValueError(
-                f"{test_data}: groove type {data.groove_type!r}, the model is for "
-                f"{card.groove_type!r}"
-            )
+    if data is not None:
         pred = onnx_model.predict(data.profiles)
         errors = point_errors(pred, data.labels)
         summary = summarize(errors, card.point_names, card.inner)
