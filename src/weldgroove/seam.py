@@ -163,7 +163,8 @@ def fit_seam(
     Raises
     ------
     ValueError
-        Fewer than 8 usable profiles, or a non-positive spacing.
+        Fewer than 8 usable profiles, a non-positive spacing, or one that leaves fewer than three
+        stations.
     """
     world = np.asarray(world, float)
     if world.ndim != 3 or world.shape[-1] != 3:
@@ -219,6 +220,11 @@ def fit_seam(
         t_out = np.arange(int(np.floor(t[-1] / spacing_mm)) + 1) * spacing_mm
         if not np.isclose(t_out[-1], t[-1]):
             t_out = np.append(t_out, t[-1])  # end on the last profile
+    if len(t_out) < 3:
+        length = period if closed else t[-1]
+        raise ValueError(
+            f"spacing_mm {spacing_mm:g} leaves fewer than three stations on the {length:.0f} mm path"
+        )
     curves = curves_at(keep, t_out)
     idx = idx[keep]
     tk = t[keep]

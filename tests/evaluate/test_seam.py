@@ -120,3 +120,16 @@ def test_seam_cli_writes_the_path_and_refuses_a_bridged_one(tmp_path):
     )
     assert res.exit_code == 2 and "more than --max-gap 0.5 mm; nothing written" in res.output
     assert not out2.exists()
+    # Option mistakes are one line each, exit code 2, nothing written.
+    for extra, says in (
+        (["--method", "foo"], "unknown --method"),
+        (["--model", "foo"], "no model file foo.onnx"),
+        (["--model", "vgroove-v1"], "a tjoint scan, the model 'vgroove-v1' is for vgroove"),
+        (["--spacing", "1e9"], "fewer than three stations"),
+        (["--plot", str(tmp_path / "p.xyz")], "name a .png, .pdf or .svg file"),
+    ):
+        res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out2), *extra])
+        assert res.exit_code == 2 and says in res.output, (extra, res.output)
+        assert "Traceback" not in res.output and not out2.exists()
+    res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(scan)])
+    assert res.exit_code == 2 and "is the input file" in res.output and scan.stat().st_size > 10**5

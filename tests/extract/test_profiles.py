@@ -150,6 +150,24 @@ def test_cli_bad_line_exits_2_with_one_line(tmp_path):
     assert missing.exit_code == 2 and "no such file" in missing.stderr
 
 
+def test_cli_refuses_to_write_over_its_input_or_into_a_directory(tmp_path):
+    f = tmp_path / "scan.csv"
+    f.write_text("profile,x,z\n0,1.0,250\n0,2.0,250\n")
+    before = f.read_bytes()
+    res = CliRunner().invoke(app, ["extract", str(f), "--out", str(tmp_path / "." / "scan.csv")])
+    assert res.exit_code == 2 and "is the input file" in res.stderr
+    assert f.read_bytes() == before
+    res = CliRunner().invoke(app, ["extract", str(f), "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "is a directory" in res.stderr
+    res = CliRunner().invoke(app, ["evaluate", str(f), "--out", str(f)])
+    assert res.exit_code == 2 and "is a file" in res.stderr
+    # a missing output folder is made (as simulate, seam and export do)
+    out = tmp_path / "new" / "dir" / "f.csv"
+    res = CliRunner().invoke(app, ["extract", str(f), "--out", str(out), "--method", "ransac"])
+    assert res.exit_code == 0, res.output
+    assert out.read_text().splitlines()[0].startswith("profile,status,p1_x")
+
+
 def test_conventions_and_writers(tmp_path):
     p, units = apply_conventions(np.array([[[1.0, 0.0], [2.0, np.inf], [3.0, 250.0]]]), True)
     assert units == "mm" and np.isnan(p[0, :2]).all()

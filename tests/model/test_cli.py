@@ -136,6 +136,16 @@ def test_user_errors_are_one_line(files):
         app, ["train", "--data", str(files / "none.h5"), "--out", str(files / "x"), "--epochs", "1"]
     )
     assert res.exit_code == 2 and "no dataset file" in res.output
+    # A file that is not a checkpoint, for --init-from or export: one line, and no run folder.
+    fake = files / "fake.pt"
+    fake.write_bytes(b"not a checkpoint")
+    base = ["train", "--data", str(files / "train.h5"), "--epochs", "1", "--no-progress"]
+    res = CliRunner().invoke(app, [*base, "--out", str(files / "y"), "--init-from", str(fake)])
+    assert res.exit_code == 2 and "not a weldgroove training checkpoint" in res.output
+    assert not (files / "x").exists() and not (files / "y").exists()
+    res = CliRunner().invoke(app, ["export", str(fake), "--out", str(files / "z.onnx")])
+    assert res.exit_code == 2 and "not a weldgroove training checkpoint" in res.output
+    assert not (files / "z.onnx").exists()
 
 
 def test_augment_config_file_overrides_the_defaults(files):

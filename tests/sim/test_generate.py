@@ -83,9 +83,17 @@ def test_resume_after_interruption(one_worker, tmp_path):
     assert seen[0] == 4  # the finished shard was reused, not redone
     assert (tmp_path / "r.h5.parts" / "part-00000.h5").stat().st_mtime_ns == first
     _same(ds, load_dataset(out))
-    # shards of another run are not mixed in
-    with pytest.raises(GenerationError, match="different run"):
-        generate_dataset(cfg, tmp_path / "r.h5", 10, seed=9, overwrite=True)
+    # shards of another run are not mixed in: refused, or discarded with overwrite
+    out.unlink()
+    with pytest.raises(GenerationError, match=r"different run.*--overwrite to discard"):
+        generate_dataset(cfg, out, 10, seed=9)
+    generate_dataset(cfg, out, 10, seed=9, overwrite=True)
+    fresh = tmp_path / "fresh9.h5"
+    generate_dataset(cfg, fresh, 10, seed=9)
+    _same(load_dataset(fresh), load_dataset(out))
+    assert not (tmp_path / "r.h5.parts").exists()
+    with pytest.raises(GenerationError, match="is a directory"):
+        generate_dataset(cfg, tmp_path, 10, seed=9, overwrite=True)
 
 
 def test_config_errors_name_the_key(tmp_path):

@@ -33,5 +33,14 @@ def version() -> None:
     typer.echo(__version__)
 
 
+def _terminate(signum: int, frame: object) -> None:
+    # SIGTERM (a job scheduler, `kill`) unwinds like Ctrl-C: temporary files are removed and
+    # worker pools shut down on the way out, instead of the process vanishing mid-write.
+    raise SystemExit(128 + signum)
+
+
 def main() -> None:
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminate)
     app()

@@ -19,6 +19,13 @@ def user_errors() -> Iterator[None]:
     on stderr and exit code 2, without a traceback."""
     try:
         yield
-    except (UserError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+    except (
+        UserError,
+        FileNotFoundError,
+        FileExistsError,
+        IsADirectoryError,
+        NotADirectoryError,
+        PermissionError,
+    ) as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(2)

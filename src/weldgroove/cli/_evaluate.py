@@ -253,6 +253,26 @@ def seam(
             ds = load_dataset(data)
         except DatasetError as exc:
             raise UserError(str(exc)) from None
+        if out.exists() and out.resolve() == data.resolve():
+            raise UserError(f"--out {out} is the input file; name another file for the path")
+        if out.is_dir():
+            raise UserError(f"--out {out} is a directory; name the seam CSV to write")
+        if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+            raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
+        from ..extract import METHODS, make_extractor
+        from ..model.runtime import ModelError
+
+        if method not in METHODS or method == "ransac-conventional":
+            raise UserError(f"unknown --method {method!r}; use cnn, cnn-only, ransac or derivative")
+        try:
+            fx = make_extractor(method, model=model, groove_type=ds.groove_type)
+        except (ModelError, ValueError) as exc:
+            raise UserError(str(exc).splitlines()[0]) from None
+        fx_groove = fx.groove.name
+        if fx_groove != ds.groove_type:
+            raise UserError(
+                f"{data}: a {ds.groove_type} scan, the model {model!r} is for {fx_groove}"
+            )
         if closed is None:
             phi = np.asarray(ds.meta.get("phi_deg", []), float)
             closed = bool(phi.size and np.ptp(np.unwrap(np.radians(phi))) >= np.radians(350))

@@ -187,6 +187,13 @@ def extract(
         from ..io.profiles import ProfileFileError, read_profiles, write_features
 
         console = Console(stderr=True, quiet=not progress)
+        if out.exists() and input.exists() and out.resolve() == input.resolve():
+            raise UserError(f"--out {out} is the input file; name another file for the features")
+        if out.is_dir():
+            raise UserError(f"--out {out} is a directory; name the feature file to write")
+        if plot is not None and plot.exists() and not plot.is_dir():
+            raise UserError(f"--plot {plot} is a file; name a directory for the plots")
+        out.parent.mkdir(parents=True, exist_ok=True)
         try:
             ps = read_profiles(
                 input,
@@ -198,6 +205,14 @@ def extract(
         except ProfileFileError as exc:
             raise UserError(str(exc)) from None
         fx = _build(method.value, model, groove_type, mirror)
+        fx_groove = getattr(getattr(fx, "groove", None), "name", None)
+        if ps.groove_type is not None and fx_groove is not None and ps.groove_type != fx_groove:
+            what = (
+                f"the model {model!r} is for {fx_groove}"
+                if method.value in ("cnn", "cnn-only")
+                else f"--groove-type is {fx_groove}"
+            )
+            raise UserError(f"{input}: a {ps.groove_type} dataset, {what}")
         results, wall = _run(fx, ps.profiles, f"extract ({method.value})", console)
         try:
             write_features(out, results, ps.names, fmt=fmt.value)
@@ -240,6 +255,8 @@ def evaluate(
         from ..io.profiles import ProfileFileError, read_profiles, write_features
 
         console = Console(stderr=True, quiet=not progress)
+        if out.exists() and not out.is_dir():
+            raise UserError(f"--out {out} is a file; evaluate writes a directory of results")
         try:
             ps = read_profiles(data, fmt="h5")
         except ProfileFileError as exc:

@@ -288,8 +288,28 @@ def _save(obj: dict[str, Any], path: Path) -> None:
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """Load a checkpoint with ``weights_only=True`` (tensors and plain values only)."""
-    return torch.load(Path(path), map_location="cpu", weights_only=True)
+    """Load a checkpoint with ``weights_only=True`` (tensors and plain values only).
+
+    Raises
+    ------
+    ValueError
+        The file is not a checkpoint of this package (another file type, a damaged file).
+    """
+    path = Path(path)
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except (RuntimeError, EOFError, OSError, ValueError) as exc:
+        if isinstance(exc, FileNotFoundError):
+            raise
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"{path}: not a weldgroove training checkpoint ({first})") from None
+    except Exception as exc:  # unpickling errors of foreign pickles have their own types
+        raise ValueError(
+            f"{path}: not a weldgroove training checkpoint ({type(exc).__name__})"
+        ) from None
+    if not isinstance(ckpt, dict) or not {"model", "num_points", "encoding"} <= set(ckpt):
+        raise ValueError(f"{path}: not a weldgroove training checkpoint (no model state)")
+    return ckpt
 
 
 def build_model(ckpt: dict[str, Any]) -> GrooveCNN:
@@ -418,7 +438,8 @@ def train(
 
     console = console or Console(stderr=True)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"--out {out} is a file; name a run directory")
     torch.set_num_threads(args.threads)
 
     ckpt_path = out / CHECKPOINT
@@ -516,6 +537,7 @@ def train(
             f"before training: {initial_val:.3f} mm",
             soft_wrap=True,
         )
+        out.mkdir(parents=True, exist_ok=True)  # only now: a rejected run leaves no folder
         (out / "args.json").write_text(json.dumps(asdict(args), indent=2) + "\n")
         with open(out / LOG, "w", newline="") as f:
             csv.writer(f).writerow(LOG_FIELDS)

@@ -446,6 +446,8 @@ def generate_dataset(
     Path of the written file.
     """
     out = Path(out)
+    if out.is_dir():
+        raise GenerationError(f"{out} is a directory; --out names the dataset file to write")
     plan = make_plan(config, n, scan, seed)
     if out.exists() and not overwrite:
         # the same run again is up to date (like make); anything else needs --overwrite
@@ -471,12 +473,14 @@ def generate_dataset(
             old = json.loads(manifest.read_text())
         except (OSError, ValueError):
             old = {}
-        if old.get("fingerprint") != fp:
+        if old.get("fingerprint") != fp and not overwrite:
             raise GenerationError(
                 f"{parts_dir} holds shards of a different run (config, seed, n or scan plan differ); "
-                "delete it or use the same arguments to resume"
+                "use the same arguments to resume, or --overwrite to discard them"
             )
-    else:
+        if old.get("fingerprint") != fp:
+            shutil.rmtree(parts_dir)
+    if not parts_dir.exists():
         parts_dir.mkdir(parents=True)
         tmp = manifest.with_suffix(".tmp")
         tmp.write_text(json.dumps({"fingerprint": fp, "n": n, "seed": seed, "shards": n_shards}))
