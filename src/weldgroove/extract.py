@@ -875,7 +875,7 @@ def make_extractor(
         if model is None or isinstance(model, str):
             from .model.runtime import OnnxGrooveModel
 
-            model = OnnxGrooveModel.load(model or "tjoint-v1")
+            model = OnnxGrooveModel.load("tjoint-v1" if model is None else model)
         return FeatureExtractor(model=model, method=method, mirror=mirror)
     if method in ("ransac", "ransac-conventional"):
         from .baselines import RansacExtractor

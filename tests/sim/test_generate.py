@@ -250,3 +250,31 @@ def test_wide_pose_config_widens_every_jitter():
         assert getattr(wide.jitter, name) >= v, name
     assert wide.jitter.lateral >= 3 * train.jitter.lateral
     assert wide.model_dump(exclude={"jitter"}) == train.model_dump(exclude={"jitter"})
+
+
+def test_cli_option_mistakes_are_one_line(tmp_path):
+    """Invalid YAML points at its line and column; a bad figure name or model name is one line."""
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("reflection:\n  ghosts: [1, 2\n  b: }\n")
+    runner = CliRunner()
+    res = runner.invoke(
+        app, ["simulate", "--n", "5", "--out", str(tmp_path / "a.h5"), "--config", str(bad)]
+    )
+    assert res.exit_code == 2
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and f"{bad}:3:4: not valid YAML" in lines[0], res.output
+    data = tmp_path / "d.h5"
+    assert runner.invoke(app, ["simulate", "--n", "4", "--out", str(data)]).exit_code == 0
+    res = runner.invoke(app, ["show", str(data), "--out", str(tmp_path / "fig.xyz")])
+    assert res.exit_code == 2 and "name a .png, .pdf or .svg file" in res.output
+    for name in ("", "."):
+        res = runner.invoke(app, ["model-info", name])
+        assert res.exit_code == 2 and f"no model named {name!r}" in res.output
+    res = runner.invoke(
+        app, ["evaluate", str(data), "--out", str(tmp_path / "ev"), "--wrong-mm", "-1"]
+    )
+    assert res.exit_code == 2 and "--wrong-mm must be a positive" in res.output

@@ -257,6 +257,8 @@ def evaluate(
         console = Console(stderr=True, quiet=not progress)
         if out.exists() and not out.is_dir():
             raise UserError(f"--out {out} is a file; evaluate writes a directory of results")
+        if not wrong_mm > 0:
+            raise UserError(f"--wrong-mm must be a positive distance in mm, got {wrong_mm}")
         try:
             ps = read_profiles(data, fmt="h5")
         except ProfileFileError as exc:

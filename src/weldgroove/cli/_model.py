@@ -141,11 +141,14 @@ def _augmentation(path: Path) -> dict:
     import yaml
 
     from ..model.augment import AugmentConfig
+    from ..simulate.config import yaml_error
 
     try:
         over = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise UserError(f"--augment-config {path}: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise UserError(f"--augment-config {yaml_error(str(path), exc)}") from None
+    except OSError as exc:
+        raise UserError(f"--augment-config {path}: {exc.strerror or exc}") from None
     if not isinstance(over, dict):
         raise UserError(f"--augment-config {path}: expected a mapping of AugmentConfig fields")
     known = {f.name for f in dataclasses.fields(AugmentConfig)}

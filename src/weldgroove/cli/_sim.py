@@ -138,6 +138,8 @@ def show(
             raise UserError(f"--index {index} out of range: {file} has {n} rows")
         ds = _load(file, [index])
         fig = plot_profile(ds, 0)
+        if out.suffix.lower() not in (".png", ".pdf", ".svg"):
+            raise UserError(f"--out {out}: name a .png, .pdf or .svg file")
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=150, bbox_inches="tight")
         typer.echo(f"wrote {out}")

@@ -42,6 +42,8 @@ def resolve_model_path(name_or_path: str | Path) -> Path:
     A path may name the ``.onnx`` file, its ``.json`` card, or the stem without suffix.
     """
     text = str(name_or_path)
+    if not text.strip() or Path(text).name in ("", ".", ".."):
+        raise ModelError(f"no model named {text!r} (shipped models: {', '.join(shipped_models())})")
     p = Path(text)
     if p.suffix == ".json":
         p = p.with_suffix(".onnx")

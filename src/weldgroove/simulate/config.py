@@ -197,11 +197,19 @@ def _deep_merge(base: dict, over: dict) -> dict:
     return out
 
 
+def yaml_error(where: str, exc: Exception) -> str:
+    """One line for a YAML parse error: ``file:line:column: not valid YAML (problem)``."""
+    mark = getattr(exc, "problem_mark", None)
+    at = f"{where}:{mark.line + 1}:{mark.column + 1}" if mark is not None else where
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return f"{at}: not valid YAML ({problem})"
+
+
 def _read_yaml(text: str, where: str) -> dict:
     try:
         data = yaml.safe_load(text) or {}
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{where}: not valid YAML: {exc}") from None
+        raise ConfigError(yaml_error(where, exc)) from None
     if not isinstance(data, dict):
         raise ConfigError(
             f"{where}: expected a mapping at the top level, got {type(data).__name__}"
