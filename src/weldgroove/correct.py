@@ -1861,6 +1861,20 @@ def _smooth_share(x, z, tol):
     n = x.shape[0]
     if n < 3:
         return 1.0
+    # Points that all lie within tol of their centroid (a constant profile, all zeros) are on any
+    # line through it; the line fit has no direction there.
+    cx = 0.0
+    cz = 0.0
+    for i in range(n):
+        cx += x[i]
+        cz += z[i]
+    cx /= n
+    cz /= n
+    spread = 0.0
+    for i in range(n):
+        spread = max(spread, _hyp(x[i] - cx, z[i] - cz))
+    if spread <= tol:
+        return 1.0
     keep = np.empty(n, np.bool_)
     ok, mx, mz, ux, uz, _rms, _n = _robust_line(x, z, n, keep, 3.0, tol)
     best = 0.0

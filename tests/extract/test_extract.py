@@ -76,6 +76,7 @@ def test_statuses_on_constructed_cases(groove, oracle):
             {Status.NO_GROOVE, Status.LOW_CONFIDENCE, Status.CORRECTION_REJECTED},
         ),
         "all NaN": (np.full((640, 2), np.nan), {Status.TOO_FEW_POINTS}),
+        "all zeros (every point the same)": (np.zeros((640, 2)), {Status.NO_GROOVE}),
         "one point": (one, {Status.TOO_FEW_POINTS}),
         "transposed": (p.T, {Status.INVALID_INPUT}),
         "text": ("not a profile", {Status.INVALID_INPUT}),
