@@ -695,6 +695,11 @@ class FeatureExtractor:
             raise ValueError(
                 f"batch() takes (N, M, 2) profiles; got one profile {profiles.shape}: call fx(profile)"
             )
+        if isinstance(profiles, (str, bytes)) or not hasattr(profiles, "__iter__"):
+            raise TypeError(
+                "batch() takes (N, M, 2) profiles or a sequence of (M, 2) profiles, got "
+                f"{type(profiles).__name__}"
+            )
         items = list(profiles)
         prm = self.params
         groove = self.groove

@@ -27,7 +27,7 @@ class Status(str, Enum):
         return self.value
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields, not results (== is identity)
 class GrooveFeatures:
     """Feature points of one profile, with the evidence behind them.
 
