@@ -178,14 +178,15 @@ class ExtractorParams:
         A correction that hit its iteration cap is still ``ok`` if its last round moved no corner
         more than this (a limit cycle between two point assignments, well inside the accuracy).
     spike_mm : float
-        A valid point farther than this in z from the median of itself and its three valid
-        neighbours on either side is reflection noise before anything else sees it: left out of
-        the network's input and the fits, and set in ``noise_mask``. No groove surface jumps that
-        far within half a millimetre of x; a scanner's far outliers do, and one of them in the
-        network's input was enough to throw its estimate off (one +1000 mm point per profile: 13 %
-        ``ok`` instead of 67 % on the T-joint selection set of seed 5151; ten at +100 mm: 15 %; with the filter 67 %
-        and 66 %). 60 mm leaves the calibrated simulator's own profiles untouched (one point in
-        1,000 profiles); ``math.inf`` turns it off.
+        A valid point farther than this in z from all of its three valid neighbours on either side
+        is noise before anything else sees it: left out of the network's input and of the fits,
+        and set in ``noise_mask``. The network's encoding averages columns into bins, so one such
+        point threw its estimate off (one +1000 mm point per profile: 13 % ``ok`` instead of 67 %
+        on the T-joint selection set of seed 5151; ten at +200 mm: 2.5 %; with the filter 67 % and
+        59 %). 150 mm is above every isolated ghost the calibrated simulator makes (at most
+        135 mm from its neighbours over the default, heavy-reflection, robust, wide and training
+        sets), which the networks were trained with and which are left to the correction, and
+        about half the default scanner's 265 mm measuring range; ``math.inf`` turns it off.
     """
 
     correction: CorrectionParams = field(default_factory=CorrectionParams)
@@ -212,7 +213,7 @@ class ExtractorParams:
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
     retry_shift_mm: float = 0.0
-    spike_mm: float = 60.0
+    spike_mm: float = 150.0
 
     def __post_init__(self) -> None:
         if self.min_valid_points < 3:

@@ -175,7 +175,7 @@ def test_isolated_far_points_are_flagged_and_left_out(groove, oracle):
     valid = np.flatnonzero(np.isfinite(q[:, 1]))
     far, near = valid[100], valid[400]
     q[far, 1] += 1000.0
-    q[near, 1] -= 80.0
+    q[near, 1] -= 200.0
     seen = q.copy()
     seen[[far, near]] = np.nan  # what the estimator must be given
     est = oracle(0.3)
@@ -186,7 +186,7 @@ def test_isolated_far_points_are_flagged_and_left_out(groove, oracle):
     assert res.noise_mask[far] and res.noise_mask[near]
     assert res.noise_mask.sum() == ref.noise_mask.sum() + 2
     np.testing.assert_allclose(res.points, ref.points, atol=0.01)
-    assert np.nanmax(np.abs(np.diff(p[valid, 1]))) < 60.0  # the filter's 60 mm is not a real step
+    assert np.nanmax(np.abs(np.diff(p[valid, 1]))) < 150.0  # spike_mm is no real step
 
 
 def test_make_extractor_builds_baselines(make_tjoint, make_vgroove):
