@@ -20,6 +20,7 @@ file and what is wrong.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -153,17 +154,25 @@ def _check(path: Path, f) -> int:
     return n
 
 
+@contextlib.contextmanager
+def _reading(path: Path):
+    """The open file; h5py's errors for a damaged structure inside it (a bad symbol table, a
+    misaligned message: RuntimeError, KeyError, …) become a DatasetError."""
+    try:
+        with _open(path) as f:
+            yield f
+    except DatasetError:
+        raise
+    except (RuntimeError, KeyError, ValueError, TypeError) as exc:
+        raise DatasetError(path, f"corrupted HDF5 structure ({exc})") from None
+
+
 def read_attrs(path: str | os.PathLike) -> dict:
     """File attributes, decoded (``scanner`` → ScannerSpec, ``config`` / ``point_names`` → JSON)."""
     path = Path(path)
-    try:
-        with _open(path) as f:
-            _check(path, f)
-            return _decode_attrs(path, f)
-    except (RuntimeError, KeyError, ValueError, TypeError) as exc:
-        if isinstance(exc, DatasetError):
-            raise
-        raise DatasetError(path, f"corrupted HDF5 structure ({exc})") from None
+    with _reading(path) as f:
+        _check(path, f)
+        return _decode_attrs(path, f)
 
 
 def _decode_attrs(path: Path, f) -> dict:
@@ -196,17 +205,7 @@ def load_dataset(path: str | os.PathLike, indices=None) -> Dataset:
         For a missing, truncated, corrupted or wrong-schema file.
     """
     path = Path(path)
-    try:
-        return _load(path, indices)
-    except (RuntimeError, KeyError, ValueError, TypeError) as exc:
-        # h5py's errors for a damaged file structure (a bad symbol table, a broken B-tree)
-        if isinstance(exc, DatasetError):
-            raise
-        raise DatasetError(path, f"corrupted HDF5 structure ({exc})") from None
-
-
-def _load(path: Path, indices) -> Dataset:
-    with _open(path) as f:
+    with _reading(path) as f:
         n = _check(path, f)
         attrs = _decode_attrs(path, f)
         if indices is None:
