@@ -10,9 +10,9 @@ mouth P1–P5).
 Each coordinate of each curve is fitted with a smoothing spline whose smoothing is chosen by
 generalised cross-validation (:func:`scipy.interpolate.make_smoothing_spline`), on the profiles
 the caller marks valid (``weldgroove seam``: status ``ok`` or ``low_confidence``) less, robustly,
-those far from a first fit. The path is
-parametrised by the arc length of a running median of the root centres. A closed scan (a full
-joint) is fitted with wrap-around padding so the path has no end effects at the seam's start.
+those far from a first fit. The path is parametrised by the arc length of a running median of the
+root centres. A closed scan (a full joint) is fitted with wrap-around padding so the path has no
+end effects at the seam's start.
 """
 
 from __future__ import annotations

@@ -259,24 +259,24 @@ def seam(
             raise UserError(f"--out {out} is a directory; name the seam CSV to write")
         if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
             raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
-        from ..extract import METHODS, make_extractor
-        from ..model.runtime import ModelError
-
-        if method not in METHODS or method == "ransac-conventional":
+        if method not in ("cnn", "cnn-only", "ransac", "derivative"):
             raise UserError(f"unknown --method {method!r}; use cnn, cnn-only, ransac or derivative")
-        try:
-            fx = make_extractor(method, model=model, groove_type=ds.groove_type)
-        except (ModelError, ValueError) as exc:
-            raise UserError(str(exc).splitlines()[0]) from None
-        fx_groove = fx.groove.name
-        if fx_groove != ds.groove_type:
-            raise UserError(
-                f"{data}: a {ds.groove_type} scan, the model {model!r} is for {fx_groove}"
-            )
+        net = None
+        if method.startswith("cnn"):
+            from ..model.runtime import ModelError, OnnxGrooveModel
+
+            try:
+                net = OnnxGrooveModel.load(model)
+            except ModelError as exc:
+                raise UserError(str(exc).splitlines()[0]) from None
+            if net.groove_type != ds.groove_type:
+                raise UserError(
+                    f"{data}: a {ds.groove_type} scan, the model {model!r} is for {net.groove_type}"
+                )
         if closed is None:
             phi = np.asarray(ds.meta.get("phi_deg", []), float)
             closed = bool(phi.size and np.ptp(np.unwrap(np.radians(phi))) >= np.radians(350))
-        results = _run_methods(ds.profiles, [method], model, ds.groove_type, 0)[method]
+        results = _run_methods(ds.profiles, [method], net, ds.groove_type, 0)[method]
         pts = np.stack([r.points for r in results])
         ok = np.array([r.status is Status.OK for r in results])
         low = np.array([r.status is Status.LOW_CONFIDENCE for r in results])

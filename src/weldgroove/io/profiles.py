@@ -130,13 +130,20 @@ def apply_conventions(
 _TEXT = {"encoding": "utf-8-sig", "newline": ""}  # a spreadsheet's byte-order mark is dropped
 
 
-def _delimiter(path: Path) -> str:
-    """The CSV delimiter: ``;`` or tab when the first line has one, else ``,``."""
-    with path.open("r", errors="replace", **_TEXT) as fh:
-        first = fh.readline()
+def _delimiter(first: str, path: Path) -> str:
+    """The CSV delimiter of a file whose first line is ``first``: ``;`` or tab when that line has
+    one (tab for ``.tsv``), else ``,``."""
     if path.suffix.lower() == ".tsv" or ("\t" in first and ";" not in first):
         return "\t"
     return ";" if ";" in first else ","
+
+
+def _csv_reader(fh, path: Path):
+    """A csv reader over the open text file ``fh`` with its delimiter; whether decimal commas
+    are read (with ``;`` or tab)."""
+    delim = _delimiter(fh.readline(), path)
+    fh.seek(0)
+    return csv.reader(fh, delimiter=delim), delim != ","
 
 
 def _sniff(path: Path) -> str:
@@ -148,7 +155,7 @@ def _sniff(path: Path) -> str:
     if suf in (".csv", ".txt", ".tsv"):
         with path.open("r", errors="replace", **_TEXT) as fh:
             first = fh.readline()
-        cells = [c.strip().strip('"').lower() for c in first.split(_delimiter(path))]
+        cells = [c.strip().strip('"').lower() for c in first.split(_delimiter(first, path))]
         return "csv-long" if cells[:1] == ["profile"] else "csv-wide"
     raise ProfileFileError(
         f"{path}: cannot tell the format from the suffix {suf or '(none)'!r}; "
@@ -169,10 +176,8 @@ def _float(cell: str, path: Path, line: int, col: str, decimal_comma: bool = Fal
 
 
 def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
-    delim = _delimiter(path)
-    comma = delim != ","
     with path.open("r", **_TEXT) as fh:
-        reader = csv.reader(fh, delimiter=delim)
+        reader, comma = _csv_reader(fh, path)
         try:
             header = next(reader)
         except StopIteration:
@@ -181,7 +186,7 @@ def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
         for need in ("profile", "x", "z"):
             if need not in cols:
                 raise ProfileFileError(
-                    f"{path}:1: header {delim.join(header)!r} lacks the column {need!r} "
+                    f"{path}:1: header {','.join(header)!r} lacks the column {need!r} "
                     "(CSV long needs profile,x,z[,intensity])"
                 )
         ip, ix, iz = cols.index("profile"), cols.index("x"), cols.index("z")
@@ -217,10 +222,8 @@ def _read_wide(path: Path, x_pitch: float | None) -> tuple[np.ndarray, tuple[str
         raise ProfileFileError(f"{path}: x pitch must be a positive number of mm, got {x_pitch}")
     rows: list[list[float]] = []
     names: list[str] = []
-    delim = _delimiter(path)
-    comma = delim != ","
     with path.open("r", **_TEXT) as fh:
-        reader = csv.reader(fh, delimiter=delim)
+        reader, comma = _csv_reader(fh, path)
         width = None
         for row in reader:
             line = reader.line_num

@@ -298,12 +298,9 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, OSError, ValueError) as exc:
-        if isinstance(exc, FileNotFoundError):
-            raise
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ValueError(f"{path}: not a weldgroove training checkpoint ({first})") from None
-    except Exception as exc:  # unpickling errors of foreign pickles have their own types
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # torch's own types for foreign or damaged files (UnpicklingError, …)
         raise ValueError(
             f"{path}: not a weldgroove training checkpoint ({type(exc).__name__})"
         ) from None

@@ -473,12 +473,12 @@ def generate_dataset(
             old = json.loads(manifest.read_text())
         except (OSError, ValueError):
             old = {}
-        if old.get("fingerprint") != fp and not overwrite:
-            raise GenerationError(
-                f"{parts_dir} holds shards of a different run (config, seed, n or scan plan differ); "
-                "use the same arguments to resume, or --overwrite to discard them"
-            )
         if old.get("fingerprint") != fp:
+            if not overwrite:
+                raise GenerationError(
+                    f"{parts_dir} holds shards of a different run (config, seed, n or scan plan "
+                    "differ); use the same arguments to resume, or --overwrite to discard them"
+                )
             shutil.rmtree(parts_dir)
     if not parts_dir.exists():
         parts_dir.mkdir(parents=True)
