@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -68,6 +69,13 @@ def test_demo_outputs(tmp_path):
     for f in ("report.md", "fig4_noisy_profile.png", "fig6_sections.png", "joint_scan.h5"):
         assert (out / f).exists(), f
     assert "report:" in r.output and "faster than RANSAC" in r.output
+    # The robot's seam path from the same results: 23 of the 24 profiles fitted here (one every
+    # 120 mm round a 2.8 m seam; measured 1.07 mm RMS from the truth; 0.047 with the default 650).
+    table = np.genfromtxt(out / "seam.csv", delimiter=",", names=True)
+    assert table.dtype.names[-1] == "support_mm" and len(table) > 100
+    text = " ".join(r.output.split())
+    rms = float(text.split("simulated truth rms ")[1].split(" mm")[0])
+    assert rms < 2.0
 
 
 def test_bench_bad_data_is_one_line(tmp_path):

@@ -125,8 +125,9 @@ def demo(
     no_ransac: bool = typer.Option(False, "--no-ransac", help="Skip the RANSAC comparison."),
 ) -> None:
     """The main job, no files needed: simulate a full scan around one T-joint, extract its feature
-    points with the shipped model, print accuracy per section and timing against RANSAC, and write
-    the figures and a report.
+    points with the shipped model, print accuracy per section and timing against RANSAC, fit the
+    seam path through them (seam.csv, as `weldgroove seam` makes it), and write the figures and a
+    report.
 
     Example: weldgroove demo --out weldgroove-demo
     """
@@ -195,12 +196,37 @@ def demo(
         console.print(table)
         counts = {k: {s: c for s, c in m[k]["status_counts"].items() if c} for k in m}
         console.print(f"statuses: {counts}")
+        console.print(_demo_seam(ds, results["cnn"], out / "seam.csv"))
         console.print(format_bench(b))
         console.print(
             f"report: {out / 'report.md'}\nmetrics: {out / 'metrics.json'}\n"
             f"figures: {', '.join(sorted(p.name for p in out.glob('*.png')))}\n"
             f"data: {path}\ndone in {time.perf_counter() - t0:.0f} s"
         )
+
+
+def _demo_seam(ds, results, out: Path) -> str:
+    """The robot's seam path from the demo's CNN + correction results (as ``weldgroove seam``
+    makes it), written to ``out``; one line on how far it is from the simulated truth."""
+    import numpy as np
+
+    from ..features import Status
+    from ..seam import fit_seam, path_deviation, to_world
+
+    use = np.array([r.status in (Status.OK, Status.LOW_CONFIDENCE) for r in results])
+    pts = np.stack([r.points for r in results])
+    try:
+        path = fit_seam(to_world(pts, ds.pose), valid=use, closed=True)
+    except ValueError as exc:
+        return f"seam path: none ({exc})"
+    _write_seam(path, out)
+    dev = path_deviation(path, to_world(ds.features, ds.pose)[:, 2])
+    return (
+        f"seam path ({out}): {len(path.s)} stations over {path.s[-1]:.0f} mm from "
+        f"{path.used.sum()} profiles; root centre against the simulated truth rms "
+        f"{dev['rms_mm']:.3f} mm, max {dev['max_mm']:.3f} mm; longest stretch without a fitted "
+        f"profile {path.max_gap_mm:.0f} mm"
+    )
 
 
 def seam(
@@ -291,16 +317,7 @@ def seam(
                 f"{path.max_gap_mm:.0f} mm of the seam unmeasured, more than --max-gap "
                 f"{max_gap:g} mm; nothing written"
             )
-        cols = path.as_table()
-        out.parent.mkdir(parents=True, exist_ok=True)
-        np.savetxt(
-            out,
-            np.column_stack(list(cols.values())),
-            delimiter=",",
-            header=",".join(cols),
-            comments="",
-            fmt="%.5f",
-        )
+        _write_seam(path, out)
         kind = "closed" if closed else "open"
         n_ok = int(np.count_nonzero(path.used & ok))
         typer.echo(
@@ -328,6 +345,22 @@ def seam(
 
 #: Stations farther than this from a measured profile are counted in the seam summary, mm.
 _FAR_MM = 10.0
+
+
+def _write_seam(path, out: Path) -> None:
+    """A SeamPath as CSV (the columns of ``SeamPath.as_table``)."""
+    import numpy as np
+
+    cols = path.as_table()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(
+        out,
+        np.column_stack(list(cols.values())),
+        delimiter=",",
+        header=",".join(cols),
+        comments="",
+        fmt="%.5f",
+    )
 
 
 def _plot_seam(path, out: Path) -> None:
