@@ -257,3 +257,27 @@ def test_a_failed_export_leaves_the_model_there_as_it_was(files):
         assert res.exit_code == 2 and test_data.name in res.output, res.output
         assert (out.read_bytes(), out.with_suffix(".json").read_bytes()) == before
         assert sorted(p.name for p in out.parent.iterdir()) == ["keep-v1.json", "keep-v1.onnx"]
+
+
+def test_resume_to_more_epochs_follows_the_longer_schedule(files):
+    """6 epochs resumed to 12: from epoch 6 on the learning rate is that of a 12-epoch run (halved
+    every 2 epochs), and the card records both commands."""
+    runner = CliRunner()
+    base = ["train", "--data", str(files / "train.h5"), "--batch-size", "32", "--threads", "1"]
+    base += ["--max-profiles", "80", "--no-progress"]
+    short, full = files / "lr-short", files / "lr-full"
+    assert runner.invoke(app, [*base, "--out", str(short), "--epochs", "6"]).exit_code == 0
+    res = runner.invoke(app, [*base, "--out", str(short), "--epochs", "12", "--resume"])
+    assert res.exit_code == 0, res.output
+    assert runner.invoke(app, [*base, "--out", str(full), "--epochs", "12"]).exit_code == 0
+    lr = {d: [float(r["lr"]) for r in csv.DictReader(open(d / "log.csv"))] for d in (short, full)}
+    assert lr[short][:6] == [1e-3 * 0.5**e for e in range(6)]  # the 6-epoch run: every epoch
+    assert lr[short][6:] == lr[full][6:] == [1e-3 * 0.5 ** (e // 2) for e in range(6, 12)]
+    out = files / "models" / "lr-short.onnx"
+    assert runner.invoke(app, ["export", str(short), "--out", str(out)]).exit_code == 0
+    command = json.loads(out.with_suffix(".json").read_text())["training"]["command"]
+    assert (
+        command.count("weldgroove train") == 2
+        and "--epochs 12" in command
+        and "--resume" in command
+    )

@@ -211,7 +211,8 @@ def _export_to(ckpt, run, which, out: Path, data, test_data, test_labels, comman
         output=TensorSpec(name=OUTPUT_NAME, shape=[None, 2 * k]),
         graph=GRAPH,
         training={
-            "command": args.get("command", ""),
+            # the command that started the run, then any that resumed it
+            "command": " && ".join([args.get("command", ""), *args.get("resume_commands", [])]),
             "args": args,
             "data": ckpt["data"],
             "augmentation": ckpt.get("augmentation"),

@@ -93,6 +93,8 @@ class TrainArgs:
         optimizer and learning-rate schedule (a warm restart); the parent's encoding is kept.
     command : str
         The command line that started the run (for the model card).
+    resume_commands : list of str
+        The command lines that continued it (``--resume``), in order.
     encoding, augmentation : dict
         :class:`EncodingConfig` and :class:`AugmentConfig` fields (defaults if empty).
     """
@@ -114,6 +116,7 @@ class TrainArgs:
     init_from: str | None = None
     split_seed: int | list[int] | None = None
     command: str = ""
+    resume_commands: list[str] = field(default_factory=list)
     encoding: dict[str, Any] = field(default_factory=dict)
     augmentation: dict[str, Any] = field(default_factory=dict)
 
@@ -449,6 +452,8 @@ def train(
         # The run continues with its own arguments; only the epoch count may grow.
         saved.epochs = max(saved.epochs, args.epochs)
         saved.resume, saved.workers, saved.threads = True, args.workers, args.threads
+        if args.command:
+            saved.resume_commands = [*saved.resume_commands, args.command]
         args = saved
     elif ckpt_path.exists():
         raise FileExistsError(
@@ -519,6 +524,12 @@ def train(
         optimizer.load_state_dict(resume_ckpt["optimizer"])
         scheduler.load_state_dict(resume_ckpt["scheduler"])
         start_epoch = int(resume_ckpt["epoch"]) + 1
+        if scheduler.step_size != args.step_size:
+            # Resumed to more epochs: from here on the schedule of a run that long (the rate
+            # halved every E/6 of the new E, or --lr-step), not the shorter run's faster halving.
+            scheduler.step_size = args.step_size
+            for group in optimizer.param_groups:
+                group["lr"] = args.lr * 0.5 ** (start_epoch // args.step_size)
         best_val = float(resume_ckpt["best_val_mm"])
         best_epoch = int(resume_ckpt["best_epoch"])
         elapsed = float(resume_ckpt.get("train_seconds", 0.0))
