@@ -196,7 +196,9 @@ def _export_to(ckpt, run, which, out: Path, data, test_data, test_labels, comman
 
     k = int(ckpt["num_points"])
     args = ckpt["args"]
-    history = ckpt.get("history", [])
+    last = _last_checkpoint(run, ckpt)  # the whole run: its epochs, wall time, log, commands
+    history = last.get("history", [])
+    last_args = last["args"]
     card = ModelCard(
         name=out.stem,
         groove_type=ckpt["groove_type"],
@@ -212,18 +214,20 @@ def _export_to(ckpt, run, which, out: Path, data, test_data, test_labels, comman
         graph=GRAPH,
         training={
             # the command that started the run, then any that resumed it
-            "command": " && ".join([args.get("command", ""), *args.get("resume_commands", [])]),
+            "command": " && ".join(
+                [last_args.get("command", ""), *last_args.get("resume_commands", [])]
+            ),
             "args": args,
             "data": ckpt["data"],
             "augmentation": ckpt.get("augmentation"),
             "checkpoint": which,
-            "epochs_run": _epochs_run(run, ckpt),
+            "epochs_run": int(last["epoch"]) + 1,
             "parent": ckpt.get("parent"),
             "data_command": _data_command(ckpt["data"]),
             "best_epoch": int(ckpt["best_epoch"]),
             "best_val_mean_mm": float(ckpt["best_val_mm"]),
             "val_at_checkpoint": ckpt.get("val"),
-            "train_seconds": float(ckpt.get("train_seconds", 0.0)),
+            "train_seconds": float(last.get("train_seconds", 0.0)),
             "last_log_row": history[-1] if history else None,
             "torch_version": ckpt.get("torch_version"),
             "parameters": sum(p.numel() for p in model.parameters()),
@@ -317,12 +321,13 @@ def _data_command(source: dict[str, Any]) -> str | list[str | None] | None:
     return [simulate_command(f) for f in source["files"]]
 
 
-def _epochs_run(run: str | Path, ckpt: dict[str, Any]) -> int:
-    """Epochs the whole run made (its last checkpoint's), not only up to the exported one."""
+def _last_checkpoint(run: str | Path, ckpt: dict[str, Any]) -> dict[str, Any]:
+    """The run's last checkpoint (its epochs, wall time and log cover the whole run, not only up
+    to the exported one); ``ckpt`` itself when the run is a checkpoint file."""
     last = Path(run) / CHECKPOINT
     if Path(run).is_dir() and last.exists():
-        return int(load_checkpoint(last)["epoch"]) + 1
-    return int(ckpt["epoch"]) + 1
+        return load_checkpoint(last)
+    return ckpt
 
 
 def label_subsets(groove_type: str, labels: np.ndarray) -> dict[str, np.ndarray]:
