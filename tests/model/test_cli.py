@@ -275,9 +275,9 @@ def test_resume_to_more_epochs_follows_the_longer_schedule(files):
     assert lr[short][6:] == lr[full][6:] == [1e-3 * 0.5 ** (e // 2) for e in range(6, 12)]
     out = files / "models" / "lr-short.onnx"
     assert runner.invoke(app, ["export", str(short), "--out", str(out)]).exit_code == 0
-    command = json.loads(out.with_suffix(".json").read_text())["training"]["command"]
-    assert (
-        command.count("weldgroove train") == 2
-        and "--epochs 12" in command
-        and "--resume" in command
-    )
+    training = json.loads(out.with_suffix(".json").read_text())["training"]
+    command = training["command"]
+    assert command.count("weldgroove train") == 2
+    assert "--epochs 12" in command and "--resume" in command
+    # the whole run, whichever epoch the exported best checkpoint is
+    assert training["epochs_run"] == 12 and training["last_log_row"]["epoch"] == 11
