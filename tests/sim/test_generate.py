@@ -278,3 +278,41 @@ def test_cli_option_mistakes_are_one_line(tmp_path):
         app, ["evaluate", str(data), "--out", str(tmp_path / "ev"), "--wrong-mm", "-1"]
     )
     assert res.exit_code == 2 and "--wrong-mm must be a positive" in res.output
+
+
+def test_a_reflection_value_pins_an_inherited_range(tmp_path):
+    """`reflection: {speckle_scale: 0}` over train means no speckle (train.yaml draws it 1–3 per
+    scene); a preset pins its values; `reflection_ranges: {}` drops every inherited range; a range
+    given beside the value in the same layer wins."""
+    base = load_config("train")
+    assert {"ghost_gain", "speckle_scale", "bead_glow_mm"} <= set(base.reflection_ranges)
+    f = tmp_path / "c.yaml"
+    f.write_text("reflection: {speckle_scale: 0.0}\n")
+    cfg = load_config("train", f)
+    assert cfg.reflection.speckle_scale == 0.0 and "speckle_scale" not in cfg.reflection_ranges
+    assert "ghost_gain" in cfg.reflection_ranges  # the others stay
+    f.write_text(
+        "reflection: {speckle_scale: 0.0}\nreflection_ranges: {speckle_scale: [0.5, 1.0]}\n"
+    )
+    assert load_config("train", f).reflection_ranges["speckle_scale"] == (0.5, 1.0)
+    f.write_text("reflection_ranges: {}\n")
+    assert load_config("train", f).reflection_ranges == {}
+    assert load_config("train", preset="heavy-reflection").reflection_ranges == {}
+    # with every noise source pinned to zero the measured profile is the noise-free one
+    f.write_text(
+        "reflection: {ghosts: false, bounces: false, speckle_scale: 0.0, glint_bias_max: 0.0,"
+        " bead_glow_mm: 0.0, dropout_rate: 0.0, dropout_run_rate: 0.0, spike_rate: 0.0,"
+        " exposure_jitter: 0.0, ghost_gain: 0.0}\n"
+    )
+    ds = load_dataset(generate_dataset(load_config("train", f), tmp_path / "z.h5", 12, seed=4))
+    both = np.isfinite(ds.profiles[..., 1]) & np.isfinite(ds.ideal[..., 1])
+    assert np.abs(ds.profiles[..., 1] - ds.ideal[..., 1])[both].max() <= 0.0026  # quantisation
+
+
+def test_sector_bounds_are_checked(tmp_path):
+    cfg = load_config("test", overrides={"scan": {"phi_start": 10.0, "phi_end": 10.0}})
+    with pytest.raises(ValueError, match="differ by more than 0"):
+        generate_dataset(cfg, tmp_path / "s.h5", 5, seed=1, scan="sector")
+    back = load_config("test", overrides={"scan": {"phi_start": 100.0, "phi_end": 40.0}})
+    ds = load_dataset(generate_dataset(back, tmp_path / "b.h5", 7, seed=1, scan="sector"))
+    np.testing.assert_allclose(ds.meta["phi_deg"], np.linspace(100, 40, 7))

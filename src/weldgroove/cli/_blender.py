@@ -48,6 +48,8 @@ def render(
     scan: str | None = typer.Option(
         None, "--scan", help="full|sector: scan one whole joint (as weldgroove simulate)."
     ),
+    phi_start: float | None = typer.Option(None, "--phi-start", help="Sector start, degrees."),
+    phi_end: float | None = typer.Option(None, "--phi-end", help="Sector end, degrees."),
     poses_per_scene: int | None = typer.Option(
         None, "--poses-per-scene", min=1, help="Override the config's poses per scene."
     ),
@@ -78,7 +80,13 @@ def render(
             raise UserError(f"--out must be an .h5 file, got {out}")
         from ..simulate.config import ConfigError, load_config
 
-        over = {"poses_per_scene": poses_per_scene} if poses_per_scene else None
+        over: dict = {"poses_per_scene": poses_per_scene} if poses_per_scene else {}
+        if scan == "sector":
+            if phi_start is None or phi_end is None:
+                raise UserError("--scan sector needs --phi-start and --phi-end")
+            over["scan"] = {"phi_start": phi_start, "phi_end": phi_end}
+        elif phi_start is not None or phi_end is not None:
+            raise UserError("--phi-start/--phi-end only apply with --scan sector")
         try:
             config = load_config(distribution, config_file, overrides=over)
         except ConfigError as exc:
@@ -123,6 +131,8 @@ def render(
                     scan=scan,
                 )
         except BlenderUnavailableError as exc:
+            raise UserError(str(exc)) from None
+        except ValueError as exc:  # a scan plan that cannot be made (a sector of no width)
             raise UserError(str(exc)) from None
         typer.echo(f"wrote {res['written']} profiles to {out} ({res['failed']} frames failed)")
 

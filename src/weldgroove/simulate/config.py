@@ -125,7 +125,11 @@ class ScanPlanConfig(_Model):
     """One whole joint scanned in steps (``--scan full|sector``)."""
 
     phi_start: float = Field(0.0, description="first angle, degrees")
-    phi_end: float = Field(360.0, description="last angle, degrees (exclusive for a full turn)")
+    phi_end: float = Field(
+        360.0,
+        description="last angle, degrees (exclusive for a full turn); below phi_start the sector "
+        "is scanned backwards; across the heel crown give e.g. -10 to 10",
+    )
     scene_span: float = Field(40.0, gt=0, description="seam length served by one mesh patch, mm")
     jitter: JitterConfig = Field(
         JitterConfig(standoff=2.0, tilt=1.0, roll=1.0, yaw=0.5, lateral=1.0),
@@ -194,6 +198,27 @@ def _deep_merge(base: dict, over: dict) -> dict:
             out[k] = _deep_merge(out[k], v)
         else:
             out[k] = v
+    return out
+
+
+def _merge_layer(data: dict, layer: dict) -> dict:
+    """Merge one config layer (a user file, a preset, overrides) over ``data``.
+
+    A value the layer sets under ``reflection`` pins that field: a per-scene range inherited for
+    it (the ``train`` distribution draws ``ghost_gain``, ``speckle_scale`` and ``bead_glow_mm``)
+    is dropped, unless the same layer gives a range for it too; an explicit empty
+    ``reflection_ranges: {}`` drops them all. Without this, ``reflection: {speckle_scale: 0}``
+    over ``train`` still drew speckle from 1 to 3.
+    """
+    out = _deep_merge(data, layer)
+    ranges = layer.get("reflection_ranges")
+    if isinstance(ranges, dict) and not ranges:
+        out["reflection_ranges"] = {}
+    pinned = set(layer.get("reflection") or {}) - set(ranges or {})
+    if pinned and isinstance(out.get("reflection_ranges"), dict):
+        out["reflection_ranges"] = {
+            k: v for k, v in out["reflection_ranges"].items() if k not in pinned
+        }
     return out
 
 
@@ -277,13 +302,13 @@ def load_config(
     data = _read_yaml(text, f"configs/{distribution}.yaml")
     if config_file is not None:
         text, where = _config_text(config_file)
-        data = _deep_merge(data, _read_yaml(text, where))
+        data = _merge_layer(data, _read_yaml(text, where))
     if preset is not None:
         if preset not in PRESETS:
             raise ConfigError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
-        data = _deep_merge(data, {"reflection": PRESETS[preset].model_dump(mode="json")})
+        data = _merge_layer(data, {"reflection": PRESETS[preset].model_dump(mode="json")})
     if overrides:
-        data = _deep_merge(data, overrides)
+        data = _merge_layer(data, overrides)
     try:
         return GeneratorConfig(**data)
     except ValidationError as exc:

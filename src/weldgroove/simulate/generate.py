@@ -199,6 +199,11 @@ def make_plan(config: GeneratorConfig, n: int, scan: str | None = None, seed: in
     a, b = (0.0, 360.0) if scan == "full" else (s.phi_start, s.phi_end)
     if scan not in ("full", "sector"):
         raise ValueError(f"scan must be 'full' or 'sector', got {scan!r}")
+    if not (np.isfinite(a) and np.isfinite(b) and 0 < abs(b - a) <= 360):
+        raise ValueError(
+            f"a sector from phi {a:g} to {b:g} degrees: the two must differ by more than 0 and at "
+            "most 360 (below the start it is scanned backwards; across 0 give e.g. -10 to 10)"
+        )
     endpoint = scan != "full"
     phi = np.linspace(a, b, n, endpoint=endpoint)
     spec, _ = sample_tjoint(scene_rng(seed, config.seed_salt, JOINT_KEY), config)
