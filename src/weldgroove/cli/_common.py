@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import typer
 
@@ -29,3 +30,11 @@ def user_errors() -> Iterator[None]:
     ) as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(2)
+
+
+def check_output_file(out: Path, source: Path, what: str) -> None:
+    """Refuse an ``--out`` that is the input file or a directory (``what``: the file to write)."""
+    if out.exists() and source.exists() and out.resolve() == source.resolve():
+        raise UserError(f"--out {out} is the input file; name another file for the {what}")
+    if out.is_dir():
+        raise UserError(f"--out {out} is a directory; name the {what} file to write")

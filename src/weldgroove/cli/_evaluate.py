@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import UserError, user_errors
+from ._common import UserError, check_output_file, user_errors
 
 
 def _simulate(
@@ -279,10 +279,7 @@ def seam(
             ds = load_dataset(data)
         except DatasetError as exc:
             raise UserError(str(exc)) from None
-        if out.exists() and out.resolve() == data.resolve():
-            raise UserError(f"--out {out} is the input file; name another file for the path")
-        if out.is_dir():
-            raise UserError(f"--out {out} is a directory; name the seam CSV to write")
+        check_output_file(out, data, "seam path")
         if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
             raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
         if method not in ("cnn", "cnn-only", "ransac", "derivative"):

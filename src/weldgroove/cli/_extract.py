@@ -11,7 +11,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import UserError, user_errors
+from ._common import UserError, check_output_file, user_errors
 
 
 class InputFormat(str, Enum):
@@ -187,10 +187,7 @@ def extract(
         from ..io.profiles import ProfileFileError, read_profiles, write_features
 
         console = Console(stderr=True, quiet=not progress)
-        if out.exists() and input.exists() and out.resolve() == input.resolve():
-            raise UserError(f"--out {out} is the input file; name another file for the features")
-        if out.is_dir():
-            raise UserError(f"--out {out} is a directory; name the feature file to write")
+        check_output_file(out, input, "features")
         if plot is not None and plot.exists() and not plot.is_dir():
             raise UserError(f"--plot {plot} is a file; name a directory for the plots")
         out.parent.mkdir(parents=True, exist_ok=True)
