@@ -63,5 +63,7 @@ def test_render_writes_a_blender_dataset(tmp_path: Path) -> None:
     assert both.mean() > 0.5
     err = np.linalg.norm(d.profiles[both] - d.ideal[both], axis=-1)
     assert np.median(err) < 0.1  # mm
+    off = np.linalg.norm(d.profiles - d.ideal, axis=-1)
+    np.testing.assert_array_equal(d.meta["n_ghost"], np.sum(off > 0.5, axis=1))
     assert len(list(keep.glob("*_render.png"))) == 2
     assert len(list(keep.glob("*.exr"))) == 2

@@ -83,3 +83,11 @@ def test_bench_bad_data_is_one_line(tmp_path):
     bad.write_bytes(b"not hdf5")
     r = runner.invoke(app, ["bench", "--data", str(bad)])
     assert r.exit_code == 2 and "bad.h5" in r.output and "Traceback" not in r.output
+
+
+def test_bench_refuses_a_json_directory_before_timing(tmp_path):
+    # The data file is never opened: the output is checked first (timing takes minutes).
+    r = runner.invoke(
+        app, ["bench", "--data", str(tmp_path / "missing.h5"), "--json", str(tmp_path)]
+    )
+    assert r.exit_code == 2 and "is a directory" in r.output and "missing.h5" not in r.output

@@ -119,6 +119,11 @@ def test_npy_single_and_stack(tmp_path):
     np.save(tmp_path / "bad.npy", np.zeros((3, 3)))
     with pytest.raises(ProfileFileError, match=r"bad.npy: shape \(3, 3\)"):
         read_profiles(tmp_path / "bad.npy")
+    # An empty array is a mistake, not a run with nothing to report.
+    for shape in [(0, 640, 2), (0, 2), (2, 0, 2)]:
+        np.save(tmp_path / "empty.npy", np.zeros(shape))
+        with pytest.raises(ProfileFileError, match=r"empty.npy: shape .* holds no profile points"):
+            read_profiles(tmp_path / "empty.npy")
 
 
 @pytest.mark.parametrize(

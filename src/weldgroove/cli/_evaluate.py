@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -88,6 +89,12 @@ def bench(
         from ..io.dataset import DatasetError, load_dataset
         from ..model.runtime import ModelError
 
+        if json_out is not None:  # before minutes of timing, not after
+            if json_out.is_dir():
+                raise UserError(f"--json {json_out} is a directory; name the JSON file to write")
+            json_out.parent.mkdir(parents=True, exist_ok=True)
+            if not os.access(json_out.parent, os.W_OK):
+                raise UserError(f"--json {json_out}: cannot write into {json_out.parent}")
         with tempfile.TemporaryDirectory() as tmp:
             path = data or _simulate(
                 Path(tmp) / "bench.h5", n, seed, 1, None, "simulate test profiles"
@@ -109,7 +116,6 @@ def bench(
             raise UserError(str(exc)) from None
         typer.echo(format_bench(result))
         if json_out is not None:
-            json_out.parent.mkdir(parents=True, exist_ok=True)
             json_out.write_text(json.dumps(result, indent=2))
             typer.echo(f"wrote {json_out}")
 

@@ -270,6 +270,8 @@ def _read_npy(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
         arr = arr[None]
     if arr.ndim != 3 or arr.shape[2] != 2:
         raise ProfileFileError(f"{path}: shape {arr.shape}, expected (M, 2) or (N, M, 2)")
+    if arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise ProfileFileError(f"{path}: shape {arr.shape} holds no profile points")
     return arr, tuple(str(i) for i in range(len(arr)))
 
 
@@ -339,6 +341,8 @@ def read_profiles(
             except DatasetError as exc:
                 raise ProfileFileError(str(exc).splitlines()[0]) from None
             raw = np.asarray(ds.profiles, dtype=np.float64)
+            if len(raw) == 0:
+                raise ProfileFileError(f"{path}: the dataset holds no profiles")
             names = tuple(str(i) for i in range(len(raw)))
             features = np.asarray(ds.features, dtype=np.float64)
             groove_type = ds.groove_type

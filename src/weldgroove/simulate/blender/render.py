@@ -44,6 +44,9 @@ from .job import RenderSettings, make_job
 from .looks import sample_look_for_materials
 from .pool import Frame, FrameResult, WorkerPool
 
+GHOST_MM = 0.5
+"""A rendered point farther than this from the ideal image's profile is counted in ``n_ghost``."""
+
 __all__ = [
     "CALIBRATION_RANGES",
     "RenderedFrame",
@@ -478,6 +481,10 @@ def write_dataset(
     meta["seed"] = np.full(len(done), seed, np.int64)
     meta["backend"] = np.array(["blender"] * len(done))
     meta["saturated"] = np.array([f.profiles.saturated for f in done], np.float32)
+    # The renderer cannot tell a mirror ghost from a bounce or a spike: every valid point farther
+    # than GHOST_MM from the ideal image's profile counts (calibrate.frame_stats's threshold).
+    off = np.linalg.norm(raw - ideal, axis=2)
+    meta["n_ghost"] = np.sum(np.isfinite(off) & (off > GHOST_MM), axis=1).astype(np.int64)
     for key in ("R", "r", "theta", "t_b"):
         meta[key] = np.array([getattr(f.plan.joint, key) for f in done], float)
     with DatasetWriter(path, "tjoint", groove.point_names, spec, file_config) as w:
