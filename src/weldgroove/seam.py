@@ -45,6 +45,17 @@ def to_world(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
         raise ValueError(
             f"need points (N, K, 2) and poses (N, 4, 4), got {points.shape}, {poses.shape}"
         )
+    rot = poses[:, :3, :3]
+    finite = np.isfinite(poses).all(axis=(1, 2))
+    err = np.abs(np.einsum("nji,njk->nik", rot, rot) - np.eye(3)).max(axis=(1, 2))
+    bad = np.flatnonzero(
+        finite & ((err > 1e-3) | (np.abs(poses[:, 3] - [0, 0, 0, 1]).max(1) > 1e-9))
+    )
+    if len(bad):
+        raise ValueError(
+            f"pose {bad[0]} is not a rigid transform (rotation part not orthonormal, or last row "
+            f"not [0, 0, 0, 1]); {len(bad)} of {len(poses)} poses are not"
+        )
     p = np.stack([points[..., 0], np.zeros(points.shape[:2]), points[..., 1]], axis=-1)
     return np.einsum("nij,nkj->nki", poses[:, :3, :3], p) + poses[:, None, :3, 3]
 
@@ -163,8 +174,8 @@ def fit_seam(
     Raises
     ------
     ValueError
-        Fewer than 8 usable profiles, a non-positive spacing, or one that leaves fewer than three
-        stations.
+        Fewer than 8 usable profiles (or fewer than 8 distinct positions along the scan), a
+        non-positive spacing, or one that leaves fewer than three stations.
     """
     world = np.asarray(world, float)
     if world.ndim != 3 or world.shape[-1] != 3:
@@ -188,6 +199,11 @@ def fit_seam(
     inc = np.concatenate([[True], step > 1e-9])  # the spline needs increasing t
     t = np.concatenate([[0.0], np.cumsum(step)])[inc]
     idx, w = idx[inc], w[inc]
+    if len(idx) < 8:
+        raise ValueError(
+            f"a seam path needs at least 8 usable profiles at distinct positions along the scan, "
+            f"got {len(idx)} (are the poses those of a scan?)"
+        )
     period = t[-1] + float(np.linalg.norm(ref[-1] - ref[0])) if closed else None
 
     def curves_at(sel: np.ndarray, t_out: np.ndarray) -> np.ndarray:

@@ -12,6 +12,12 @@ def test_to_world_applies_the_pose():
     pose[:3, 3] = [10, 20, 30]
     w = to_world(np.array([[[1.0, 2.0]]]), pose[None])
     assert np.allclose(w[0, 0], [10 + 2, 20 + 1, 30 + 0])
+    poses = np.stack([pose, pose, pose])
+    poses[1, :3, :3] *= 2.0  # a scaled rotation: a unit mistake, not a pose
+    with pytest.raises(ValueError, match=r"pose 1 is not a rigid transform.*1 of 3"):
+        to_world(np.zeros((3, 1, 2)), poses)
+    poses[1] = np.nan  # unknown poses give NaN points, not an error
+    assert np.isnan(to_world(np.zeros((3, 1, 2)), poses)[1]).all()
 
 
 def _circle(n, r=500.0):
@@ -67,6 +73,10 @@ def test_open_path_and_errors():
     assert np.median(holed.support_mm) < step / 2 + 1e-9
     with pytest.raises(ValueError, match="at least 8"):
         fit_seam(truth[:5])
+    with pytest.raises(
+        ValueError, match="8 usable profiles at distinct positions along the scan, got 1"
+    ):
+        fit_seam(np.zeros((20, 5, 3)))  # every pose the same: no scan to follow
     with pytest.raises(ValueError, match="spacing"):
         fit_seam(truth, spacing_mm=0)
 
@@ -108,10 +118,23 @@ def test_seam_cli_writes_the_path_and_refuses_a_bridged_one(tmp_path):
     used = int(res.output.split("from ")[1].split(" of")[0])
     n_ok = int(res.output.split("profiles (")[1].split(" ok")[0])
     assert used > n_ok  # low_confidence profiles are fitted too by default
+    plot = tmp_path / "new" / "seam.png"  # its folder is made, as --out's is
     res = CliRunner().invoke(
-        app, ["seam", str(scan), "--out", str(tmp_path / "ok.csv"), "--spacing", "5", "--only-ok"]
+        app,
+        [
+            "seam",
+            str(scan),
+            "--out",
+            str(tmp_path / "ok.csv"),
+            "--spacing",
+            "5",
+            "--only-ok",
+            "--plot",
+            str(plot),
+        ],
     )
     assert res.exit_code == 0, res.output
+    assert plot.stat().st_size > 10_000
     assert f"from {n_ok} of 120 profiles ({n_ok} ok, 0 low_confidence)" in res.output
     # A longest gap above --max-gap: exit 2, one line, nothing written.
     out2 = tmp_path / "refused.csv"
@@ -133,3 +156,24 @@ def test_seam_cli_writes_the_path_and_refuses_a_bridged_one(tmp_path):
         assert "Traceback" not in res.output and not out2.exists()
     res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(scan)])
     assert res.exit_code == 2 and "is the input file" in res.output and scan.stat().st_size > 10**5
+
+
+def test_seam_cli_refuses_what_is_not_one_joints_scan(tmp_path):
+    import h5py
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+    from weldgroove.simulate.config import load_config
+    from weldgroove.simulate.generate import generate_dataset
+
+    # A coarse full scan (30 poses, 348° of φ) is still a closed loop.
+    scan = tmp_path / "joint.h5"
+    generate_dataset(load_config("test"), scan, 30, seed=1, scan="full")
+    out = tmp_path / "seam.csv"
+    res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out), "--spacing", "5"])
+    assert res.exit_code == 0 and "(closed)" in res.output, res.output
+    out.unlink()
+    with h5py.File(scan, "r+") as f:
+        f["meta/joint_id"][:10] = 7
+    res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out)])
+    assert res.exit_code == 2 and "profiles of 2 joints" in res.output and not out.exists()

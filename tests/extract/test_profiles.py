@@ -70,6 +70,34 @@ def test_csv_wide_with_pitch_and_zero_invalid(tmp_path):
         read_profiles(f)
 
 
+def test_csv_wide_rows_keep_their_places(tmp_path):
+    # A row of empty cells is a profile without points (not a blank line to skip): the results
+    # stay row for row with the file. A delimiter closing every 641-cell row is not a column.
+    z = np.full((3, 640), 250.0)
+    lines = [",".join(f"{v:g}" for v in row) + "," for row in z]
+    lines.insert(1, "," * 640)
+    f = tmp_path / "wide.csv"
+    f.write_text("\n".join(lines) + "\n\n")
+    ps = read_profiles(f, x_pitch=0.1)
+    assert ps.profiles.shape == (4, 640, 2) and ps.names == ("0", "1", "2", "3")
+    assert np.isnan(ps.profiles[1]).all() and np.isfinite(ps.profiles[[0, 2, 3]]).all()
+    assert ps.profiles[0, 0, 0] == pytest.approx(-31.95)  # (0 - 639 / 2) * 0.1: no 641st column
+    # One mistyped value in the first row is reported, not taken for a header.
+    bad = tmp_path / "typo.csv"
+    bad.write_text("250,25o.5,251\n250,251,252\n")
+    with pytest.raises(ProfileFileError, match=r"typo.csv:1: column 2 value '25o.5'"):
+        read_profiles(bad, x_pitch=0.1)
+
+
+def test_csv_wide_in_metres_keeps_the_pitch_in_mm(tmp_path):
+    f = tmp_path / "m.csv"
+    f.write_text("0.250,0.2505,0.251\n")
+    for units in ("auto", "m"):
+        ps = read_profiles(f, x_pitch=0.5, units=units)
+        assert ps.units == "m"
+        np.testing.assert_allclose(ps.profiles[0], [[-0.5, 250.0], [0.0, 250.5], [0.5, 251.0]])
+
+
 @pytest.mark.parametrize(
     ("name", "text"),
     [
@@ -119,7 +147,18 @@ def test_npy_single_and_stack(tmp_path):
     np.save(tmp_path / "bad.npy", np.zeros((3, 3)))
     with pytest.raises(ProfileFileError, match=r"bad.npy: shape \(3, 3\)"):
         read_profiles(tmp_path / "bad.npy")
-    # An empty array is a mistake, not a run with nothing to report.
+    # Files that are not one .npy array, and an empty array: one line each.
+    (tmp_path / "zero.npy").write_bytes(b"")
+    np.savez(tmp_path / "arch.npz", p)
+    (tmp_path / "arch.npz").rename(tmp_path / "arch.npy")
+    (tmp_path / "text.npy").write_text("profile,x,z\n")
+    for name, says in (
+        ("zero.npy", "empty file"),
+        ("arch.npy", "a .npz archive"),
+        ("text.npy", "not a .npy file"),
+    ):
+        with pytest.raises(ProfileFileError, match=f"{name}: {says}"):
+            read_profiles(tmp_path / name)
     for shape in [(0, 640, 2), (0, 2), (2, 0, 2)]:
         np.save(tmp_path / "empty.npy", np.zeros(shape))
         with pytest.raises(ProfileFileError, match=r"empty.npy: shape .* holds no profile points"):
@@ -133,6 +172,7 @@ def test_npy_single_and_stack(tmp_path):
         ("profile,x,z\na,1,250\na,2\n", 3, "2 fields, the header has 3"),
         ("profile,x\na,1\n", 1, "lacks the column 'z'"),
         ("profile,x,z\n", 2, "no data rows"),
+        ("", 1, "empty file"),
     ],
 )
 def test_bad_csv_names_file_and_line(tmp_path, text, line, reason):
@@ -166,11 +206,27 @@ def test_cli_refuses_to_write_over_its_input_or_into_a_directory(tmp_path):
     assert res.exit_code == 2 and "is a directory" in res.stderr
     res = CliRunner().invoke(app, ["evaluate", str(f), "--out", str(f)])
     assert res.exit_code == 2 and "is a file" in res.stderr
+    res = CliRunner().invoke(app, ["extract", str(f), "--out", str(f / "x.csv")])
+    assert res.exit_code == 2 and f"{f} is a file, not a folder" in res.stderr
+    # nothing is made for an input that cannot be read
+    res = CliRunner().invoke(
+        app, ["extract", str(tmp_path / "no.csv"), "--out", str(tmp_path / "d" / "f.csv")]
+    )
+    assert res.exit_code == 2 and not (tmp_path / "d").exists()
     # a missing output folder is made (as simulate, seam and export do)
     out = tmp_path / "new" / "dir" / "f.csv"
     res = CliRunner().invoke(app, ["extract", str(f), "--out", str(out), "--method", "ransac"])
     assert res.exit_code == 0, res.output
     assert out.read_text().splitlines()[0].startswith("profile,status,p1_x")
+    # profile ids that make the same file name get one plot each
+    two = tmp_path / "two.csv"
+    two.write_text("profile,x,z\na/b,1.0,250\na/b,2.0,250\na_b,1.0,250\na_b,2.0,250\n")
+    plots = tmp_path / "plots"
+    res = CliRunner().invoke(
+        app, ["extract", str(two), "--out", str(out), "--method", "ransac", "--plot", str(plots)]
+    )
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in plots.iterdir()) == ["profile_a_b.png", "profile_a_b_row1.png"]
 
 
 def test_conventions_and_writers(tmp_path):
@@ -257,3 +313,12 @@ def test_evaluate_writes_metrics_json(tmp_path, make_tjoint):
     # Exact constructed grooves: RANSAC finds every corner (measured ≤ 0.003 mm, all ok).
     assert r["status_counts"]["ok"] == n and r["wrong_ok_rate"] == 0.0
     assert all(r["points"][k]["max_mm"] < 0.05 for k in r["points"])
+
+
+def test_write_features_is_whole_or_nothing(tmp_path):
+    five = failed(Status.TOO_FEW_POINTS, "tjoint", 5, 3, "cnn", "")
+    four = failed(Status.TOO_FEW_POINTS, "x", 4, 3, "cnn", "")
+    out = tmp_path / "f.csv"
+    with pytest.raises(ValueError, match="different numbers of points"):
+        write_features(out, [five, four])
+    assert list(tmp_path.iterdir()) == []

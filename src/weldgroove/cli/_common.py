@@ -38,3 +38,6 @@ def check_output_file(out: Path, source: Path, what: str) -> None:
         raise UserError(f"--out {out} is the input file; name another file for the {what}")
     if out.is_dir():
         raise UserError(f"--out {out} is a directory; name the {what} file to write")
+    above = next((a for a in out.parents if a.exists()), None)
+    if above is not None and not above.is_dir():
+        raise UserError(f"--out {out}: {above} is a file, not a folder")

@@ -285,9 +285,21 @@ def seam(
             ds = load_dataset(data)
         except DatasetError as exc:
             raise UserError(str(exc)) from None
+        if len(ds) == 0:
+            raise UserError(f"{data}: the dataset holds no profiles")
+        joints = np.unique(ds.meta["joint_id"]) if "joint_id" in ds.meta else []
+        if len(joints) > 1:
+            raise UserError(
+                f"{data}: profiles of {len(joints)} joints (meta joint_id); a seam path is fitted "
+                "to the scan of one joint (weldgroove simulate --scan full|sector)"
+            )
         check_output_file(out, data, "seam path")
-        if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-            raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
+        if plot is not None:
+            if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+                raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
+            if plot.is_dir():
+                raise UserError(f"--plot {plot} is a directory; name the image file to write")
+            plot.parent.mkdir(parents=True, exist_ok=True)
         if method not in ("cnn", "cnn-only", "ransac", "derivative"):
             raise UserError(f"unknown --method {method!r}; use cnn, cnn-only, ransac or derivative")
         net = None
@@ -303,8 +315,12 @@ def seam(
                     f"{data}: a {ds.groove_type} scan, the model {model!r} is for {net.groove_type}"
                 )
         if closed is None:
-            phi = np.asarray(ds.meta.get("phi_deg", []), float)
-            closed = bool(phi.size and np.ptp(np.unwrap(np.radians(phi))) >= np.radians(350))
+            # The span of the scan's φ plus one step (a full scan of n profiles covers
+            # 360° · (n − 1) / n of φ) reaches 350°.
+            phi = np.radians(np.asarray(ds.meta.get("phi_deg", []), float))
+            phi = np.unwrap(phi[np.isfinite(phi)])
+            span = np.ptp(phi) + np.median(np.abs(np.diff(phi))) if phi.size > 1 else 0.0
+            closed = bool(span >= np.radians(350))
         results = _run_methods(ds.profiles, [method], net, ds.groove_type, 0)[method]
         pts = np.stack([r.points for r in results])
         ok = np.array([r.status is Status.OK for r in results])
@@ -335,7 +351,7 @@ def seam(
             "profile (column support_mm)"
         )
         truth = to_world(ds.features, ds.pose)
-        if np.isfinite(truth).all():
+        if np.isfinite(truth[:, 2]).all(axis=1).sum() >= len(ds) // 2:
             dev = path_deviation(path, truth[:, 2])
             typer.echo(
                 f"root-centre path vs simulated truth: rms {dev['rms_mm']:.3f} mm, "
@@ -356,14 +372,19 @@ def _write_seam(path, out: Path) -> None:
 
     cols = path.as_table()
     out.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(
-        out,
-        np.column_stack(list(cols.values())),
-        delimiter=",",
-        header=",".join(cols),
-        comments="",
-        fmt="%.5f",
-    )
+    part = out.with_name(out.name + ".part")  # a complete file or none
+    try:
+        np.savetxt(
+            part,
+            np.column_stack(list(cols.values())),
+            delimiter=",",
+            header=",".join(cols),
+            comments="",
+            fmt="%.5f",
+        )
+        os.replace(part, out)
+    finally:
+        part.unlink(missing_ok=True)
 
 
 def _plot_seam(path, out: Path) -> None:

@@ -129,7 +129,8 @@ def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
 
     out_dir.mkdir(parents=True, exist_ok=True)
     done = 0
-    for p, r, name in zip(profiles, results, names, strict=True):
+    taken: set[str] = set()
+    for i, (p, r, name) in enumerate(zip(profiles, results, names, strict=True)):
         if done >= limit:
             break
         fig, ax = plt.subplots(figsize=(7, 4))
@@ -153,6 +154,9 @@ def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(name))
+        if safe in taken:  # ids "a/b" and "a_b" would share a file name
+            safe = f"{safe}_row{i}"
+        taken.add(safe)
         fig.savefig(out_dir / f"profile_{safe}.png", dpi=110)
         plt.close(fig)
         done += 1
@@ -190,7 +194,6 @@ def extract(
         check_output_file(out, input, "features")
         if plot is not None and plot.exists() and not plot.is_dir():
             raise UserError(f"--plot {plot} is a file; name a directory for the plots")
-        out.parent.mkdir(parents=True, exist_ok=True)
         try:
             ps = read_profiles(
                 input,
@@ -210,6 +213,7 @@ def extract(
                 else f"--groove-type is {fx_groove}"
             )
             raise UserError(f"{input}: a {ps.groove_type} dataset, {what}")
+        out.parent.mkdir(parents=True, exist_ok=True)  # once the input has been read
         results, wall = _run(fx, ps.profiles, f"extract ({method.value})", console)
         try:
             write_features(out, results, ps.names, fmt=fmt.value)

@@ -9,8 +9,11 @@ Readers return a :class:`ProfileSet`: profiles (N, M, 2) float64 in mm in the pr
 - Either CSV as spreadsheets write it too: a UTF-8 byte-order mark and CRLF line ends are accepted,
   and the delimiter is the first line's ``;`` or tab when it has one (``,`` otherwise); with ``;``
   or tab, a decimal comma (``12,5``) reads as a decimal point. ``.tsv`` files are tab-separated.
-- **CSV wide**: one profile a row of z values (an optional non-numeric header line is skipped);
-  x is made from ``x_pitch``: x_j = (j − (M − 1)/2)·pitch, centred on the optical axis.
+- **CSV wide**: one profile a row of z values; x is made from ``x_pitch`` (mm, whatever the
+  units of z): x_j = (j − (M − 1)/2)·pitch, centred on the optical axis. A first row whose cells
+  are mostly not numbers is a header and skipped; a row of empty cells is a profile without valid
+  points (blank lines are skipped); a delimiter closing every row of 641, 1025, 1281 or 2049
+  cells is not a column.
 - **NumPy** ``.npy``: (M, 2) or (N, M, 2).
 - **HDF5** dataset files (:func:`weldgroove.io.dataset.load_dataset`), the ``profiles`` dataset.
 
@@ -52,6 +55,7 @@ __all__ = [
 
 FORMATS = ("auto", "csv-long", "csv-wide", "npy", "h5")
 _METRE_LIMIT = 1.5
+_SCANNER_POINTS = (640, 1024, 1280, 2048)  # points per profile of the scanCONTROL families
 
 
 class ProfileFileError(ValueError):
@@ -141,7 +145,7 @@ def _delimiter(first: str, path: Path) -> str:
 def _csv_reader(fh, path: Path):
     """A csv reader over the open text file ``fh`` with its delimiter; whether decimal commas
     are read (with ``;`` or tab)."""
-    delim = _delimiter(fh.readline(), path)
+    delim = _delimiter(next((line for line in fh if line.strip()), ""), path)
     fh.seek(0)
     return csv.reader(fh, delimiter=delim), delim != ","
 
@@ -154,7 +158,9 @@ def _sniff(path: Path) -> str:
         return "h5"
     if suf in (".csv", ".txt", ".tsv"):
         with path.open("r", errors="replace", **_TEXT) as fh:
-            first = fh.readline()
+            first = next((line for line in fh if line.strip()), "")
+        if not first:
+            raise ProfileFileError(f"{path}:1: empty file")
         cells = [c.strip().strip('"').lower() for c in first.split(_delimiter(first, path))]
         return "csv-long" if cells[:1] == ["profile"] else "csv-wide"
     raise ProfileFileError(
@@ -178,10 +184,9 @@ def _float(cell: str, path: Path, line: int, col: str, decimal_comma: bool = Fal
 def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
     with path.open("r", **_TEXT) as fh:
         reader, comma = _csv_reader(fh, path)
-        try:
-            header = next(reader)
-        except StopIteration:
-            raise ProfileFileError(f"{path}:1: empty file") from None
+        header = next((row for row in reader if not _blank(row)), None)
+        if header is None:
+            raise ProfileFileError(f"{path}:1: empty file")
         cols = [h.strip().lower() for h in header]
         for need in ("profile", "x", "z"):
             if need not in cols:
@@ -213,7 +218,26 @@ def _read_long(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
     return out, tuple(order)
 
 
+def _blank(row: list[str]) -> bool:
+    """A blank line (a row of empty cells between delimiters is not: it is a row of no points)."""
+    return not row or (len(row) == 1 and not row[0].strip())
+
+
+def _is_header(row: list[str], comma: bool) -> bool:
+    """A wide CSV's first row is a header when most of its non-empty cells are not numbers (one
+    mistyped value among 640 is a data row, and its error is reported)."""
+    cells = [c.strip() for c in row if c.strip()]
+    words = 0
+    for c in cells:
+        try:
+            float(c.replace(",", ".") if comma else c)
+        except ValueError:
+            words += 1
+    return words > len(cells) / 2
+
+
 def _read_wide(path: Path, x_pitch: float | None) -> tuple[np.ndarray, tuple[str, ...]]:
+    """z values (N, M) of a wide CSV, one row a profile; x comes from the pitch later."""
     if x_pitch is None:
         raise ProfileFileError(
             f"{path}: a wide CSV (one profile a row of z values) needs the x pitch (--x-pitch MM)"
@@ -221,46 +245,61 @@ def _read_wide(path: Path, x_pitch: float | None) -> tuple[np.ndarray, tuple[str
     if not (math.isfinite(x_pitch) and x_pitch > 0):
         raise ProfileFileError(f"{path}: x pitch must be a positive number of mm, got {x_pitch}")
     rows: list[list[float]] = []
-    names: list[str] = []
+    trailing_empty = True  # every row ends in a delimiter: not a column
     with path.open("r", **_TEXT) as fh:
         reader, comma = _csv_reader(fh, path)
         width = None
         for row in reader:
             line = reader.line_num
-            if not row or all(not c.strip() for c in row):
+            if _blank(row):
                 continue
-            if line == 1:
-                try:
-                    [
-                        _float(c, path, line, "", comma)
-                        for c in row
-                        if c.strip() and c.strip().lower() != "nan"
-                    ]
-                except ProfileFileError:
-                    continue  # a header line
+            if width is None and not rows and _is_header(row, comma):
+                continue
             if width is None:
                 width = len(row)
             elif len(row) != width:
                 raise ProfileFileError(
                     f"{path}:{line}: {len(row)} values, the first profile row has {width}"
                 )
+            trailing_empty &= not row[-1].strip()
             rows.append(
                 [_float(c, path, line, f"column {j + 1}", comma) for j, c in enumerate(row)]
             )
-            names.append(str(len(names)))
     if not rows:
         raise ProfileFileError(f"{path}:1: no profile rows")
     z = np.array(rows)
+    # A delimiter at the end of every row (some exporters write one) adds an empty column; an
+    # empty last column is also an edge point no row saw, so only a column count one above a
+    # scanner's points per profile is taken for the delimiter.
+    if trailing_empty and z.shape[1] - 1 in _SCANNER_POINTS and z.shape[1] not in _SCANNER_POINTS:
+        z = z[:, :-1]
+    return z, tuple(str(i) for i in range(len(z)))
+
+
+def _pitch_x(z: np.ndarray, x_pitch: float) -> np.ndarray:
+    """x_j = (j − (M − 1)/2) · pitch beside z (N, M): profiles (N, M, 2), invalid where z is."""
     m = z.shape[1]
-    x = (np.arange(m) - (m - 1) / 2) * x_pitch
-    out = np.stack([np.broadcast_to(x, z.shape), z], axis=-1)
-    return out, tuple(names)
+    x = np.broadcast_to((np.arange(m) - (m - 1) / 2) * x_pitch, z.shape)
+    return np.stack([np.where(np.isnan(z), np.nan, x), z], axis=-1)
 
 
 def _read_npy(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
     try:
+        with path.open("rb") as fh:
+            magic = fh.read(6)
+    except OSError as exc:
+        raise ProfileFileError(f"{path}: cannot read ({exc})") from None
+    if not magic:
+        raise ProfileFileError(f"{path}: empty file")
+    if magic.startswith(b"PK"):
+        raise ProfileFileError(
+            f"{path}: a .npz archive (np.savez), not a .npy array; save one array with np.save"
+        )
+    if magic != b"\x93NUMPY":
+        raise ProfileFileError(f"{path}: not a .npy file (no NumPy header)")
+    try:
         arr = np.load(path, allow_pickle=False)
-    except ValueError as exc:
+    except (ValueError, EOFError) as exc:
         raise ProfileFileError(f"{path}: not a readable .npy array ({exc})") from None
     except OSError as exc:
         raise ProfileFileError(f"{path}: cannot read ({exc})") from None
@@ -330,7 +369,18 @@ def read_profiles(
         if fmt == "csv-long":
             raw, names = _read_long(path)
         elif fmt == "csv-wide":
-            raw, names = _read_wide(path, x_pitch)
+            # Only z is in the file's units (the pitch is mm): convert z alone, then add x.
+            z, names = _read_wide(path, x_pitch)
+            zp, units = apply_conventions(
+                np.stack([np.zeros_like(z), z], axis=-1), zero_invalid=zero_invalid, units=units
+            )
+            return ProfileSet(
+                profiles=_pitch_x(zp[..., 1], float(x_pitch)),  # type: ignore[arg-type]
+                names=names,
+                source=str(path),
+                fmt=fmt,
+                units=units,
+            )
         elif fmt == "npy":
             raw, names = _read_npy(path)
         else:
@@ -412,8 +462,21 @@ def write_features(
     if len(names) != len(results):
         raise ValueError(f"{len(names)} names for {len(results)} results")
     k = len(results[0].points) if results else 5
+    if any(len(r.points) != k for r in results):
+        raise ValueError("results with different numbers of points cannot share a feature file")
     cols = feature_columns(k)
     tmp = path.with_name(path.name + ".part")
+    try:
+        _write_rows(tmp, fmt, cols, names, results)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _write_rows(
+    tmp: Path, fmt: str, cols: list[str], names: list[str], results: list[GrooveFeatures]
+) -> None:
     with tmp.open("w", encoding="utf-8", newline="") as fh:
         if fmt == "csv":
             w = csv.writer(fh)
@@ -430,5 +493,3 @@ def write_features(
             for name, r in zip(names, results, strict=True):
                 row = {"profile": name, **r.as_row(), "message": r.message}
                 fh.write(json.dumps({c: _json_value(row[c]) for c in cols}) + "\n")
-    tmp.replace(path)
-    return path
