@@ -260,15 +260,16 @@ def prepare_profile(
     profile : array_like, shape (M, 2)
         [x, z] mm in column order. Anything else is reported, not raised.
     mirror : bool
-        Mirror x → −x (and reverse the column order) for a scanner mounted the other way round.
+        Mirror x → −x for a scanner mounted the other way round.
     max_abs_mm : float
         Coordinates beyond ±this count as invalid points.
 
     Returns
     -------
     profile : ndarray, shape (M, 2), or None
-        float64 copy with every invalid row (NaN, ±Inf, out of range) set to NaN in both columns;
-        None when the input is not a profile at all.
+        float64 copy with every invalid row (NaN, ±Inf, out of range) set to NaN in both columns,
+        its rows in increasing x (a profile whose x falls along the columns, or a mirrored one,
+        is reversed); None when the input is not a profile at all.
     n_rows : int
         M (0 when the input has no usable first dimension).
     n_valid : int
@@ -276,43 +277,64 @@ def prepare_profile(
     message : str
         Why the input is invalid (empty otherwise), naming the shape or dtype received.
     """
+    p, n_rows, n_valid, _flipped, msg = _prepare(profile, mirror, max_abs_mm)
+    return p, n_rows, n_valid, msg
+
+
+def _prepare(
+    profile: Any, mirror: bool, max_abs_mm: float
+) -> tuple[np.ndarray | None, int, int, bool, str]:
+    """:func:`prepare_profile`, and whether the sanitised rows run opposite to the input's."""
     if isinstance(profile, np.ndarray):
         arr = profile
     else:
         try:
             arr = np.asarray(profile)
         except (TypeError, ValueError, OverflowError) as exc:
-            return None, 0, 0, f"not an array of numbers ({type(profile).__name__}: {exc})"
+            return None, 0, 0, False, f"not an array of numbers ({type(profile).__name__}: {exc})"
     n_rows = int(arr.shape[0]) if arr.ndim >= 1 else 0
     if arr.dtype.kind not in "iuf":
-        return None, n_rows, 0, f"profile dtype must be integer or float, got {arr.dtype}"
+        return None, n_rows, 0, False, f"profile dtype must be integer or float, got {arr.dtype}"
     if arr.ndim != 2 or arr.shape[1] != 2:
-        return None, n_rows, 0, f"profile must have shape (M, 2), got {arr.shape}"
+        return None, n_rows, 0, False, f"profile must have shape (M, 2), got {arr.shape}"
     src = arr if arr.dtype == np.float64 else arr.astype(np.float64)
     if not (src.flags.c_contiguous and src.flags.writeable):
         src = np.array(src, order="C")  # one compiled signature for the kernel
-    p, n_valid = _sanitise(src, float(max_abs_mm), bool(mirror))
-    return p, n_rows, int(n_valid), ""
+    p, n_valid, flipped = _sanitise(src, float(max_abs_mm), bool(mirror))
+    return p, n_rows, int(n_valid), bool(flipped), ""
 
 
 @njit(cache=True, nogil=True)
 def _sanitise(src, max_abs, mirror):
-    """Copy (M, 2) to float64 with invalid rows NaN (non-finite or beyond ±max_abs); mirrored."""
+    """Copy (M, 2) to float64 with invalid rows NaN (non-finite or beyond ±max_abs), x negated
+    when ``mirror``, rows in increasing x (the first valid point left of the last one); returns
+    the copy, its valid points and whether its rows run opposite to the input's."""
     m = src.shape[0]
     p = np.empty((m, 2))
     n_valid = 0
+    first = -1
+    last = -1
     for i in range(m):
-        j = m - 1 - i if mirror else i
-        a = src[j, 0]
-        b = src[j, 1]
+        a = src[i, 0]
+        b = src[i, 1]
         if abs(a) <= max_abs and abs(b) <= max_abs:  # False for NaN and ±Inf
             p[i, 0] = -a if mirror else a
             p[i, 1] = b
             n_valid += 1
+            if first < 0:
+                first = i
+            last = i
         else:
             p[i, 0] = np.nan
             p[i, 1] = np.nan
-    return p, n_valid
+    flipped = first >= 0 and p[last, 0] < p[first, 0]
+    if flipped:
+        for i in range(m // 2):
+            for c in range(2):
+                t = p[i, c]
+                p[i, c] = p[m - 1 - i, c]
+                p[m - 1 - i, c] = t
+    return p, n_valid, flipped
 
 
 @njit(cache=True, nogil=True)
@@ -650,7 +672,7 @@ class FeatureExtractor:
         t0 = time.perf_counter()
         prm = self.params
         k = self.groove.num_points
-        p, m, n_valid, msg = prepare_profile(profile, self.mirror, prm.max_abs_mm)
+        p, m, n_valid, flipped, msg = _prepare(profile, self.mirror, prm.max_abs_mm)
         if p is None:
             return self._fail(Status.INVALID_INPUT, k, m, msg, t0)
         if m < self._min_columns:
@@ -673,7 +695,9 @@ class FeatureExtractor:
                 f"{type(self.model).__name__}.predict returned shape {initial.shape}, "
                 f"expected {(1, k, 2)}"
             )
-        res = self._finish(p, initial[0], n_valid, (t1 - t0) * 1e3, (t2 - t1) * 1e3, spikes)
+        res = self._finish(
+            p, initial[0], n_valid, (t1 - t0) * 1e3, (t2 - t1) * 1e3, spikes, flipped
+        )
         res.timings_ms["total"] = (time.perf_counter() - t0) * 1e3
         return res
 
@@ -709,7 +733,7 @@ class FeatureExtractor:
         ready: dict[int, list[tuple[int, np.ndarray, int, float]]] = {}
         for i, raw in enumerate(items):
             t0 = time.perf_counter()
-            p, m, n_valid, msg = prepare_profile(raw, self.mirror, prm.max_abs_mm)
+            p, m, n_valid, flipped, msg = _prepare(raw, self.mirror, prm.max_abs_mm)
             if p is None:
                 out[i] = self._fail(Status.INVALID_INPUT, k, m, msg, t0)
                 continue
@@ -728,7 +752,7 @@ class FeatureExtractor:
                 )
                 continue
             ready.setdefault(len(p), []).append(
-                (i, p, n_valid, (time.perf_counter() - t0) * 1e3, spikes)
+                (i, p, n_valid, (time.perf_counter() - t0) * 1e3, spikes, flipped)
             )
         for group in ready.values():
             stack = np.stack([g[1] for g in group])
@@ -740,8 +764,8 @@ class FeatureExtractor:
                     f"{type(self.model).__name__}.predict returned shape {initial.shape}, "
                     f"expected {(len(group), k, 2)}"
                 )
-            for (i, p, n_valid, prep_ms, spikes), init in zip(group, initial, strict=True):
-                out[i] = self._finish(p, init, n_valid, prep_ms, cnn_ms, spikes)
+            for (i, p, n_valid, prep_ms, spikes, flipped), init in zip(group, initial, strict=True):
+                out[i] = self._finish(p, init, n_valid, prep_ms, cnn_ms, spikes, flipped)
         if len(items) == 1 and out[0] is not None:
             out[0].timings_ms["total"] = (time.perf_counter() - t_start) * 1e3
         return [r for r in out if r is not None]
@@ -778,6 +802,7 @@ class FeatureExtractor:
         prep_ms: float,
         cnn_ms: float,
         spikes: np.ndarray | None = None,
+        flipped: bool = False,
     ) -> GrooveFeatures:
         t0 = time.perf_counter()
         groove = self.groove
@@ -832,6 +857,7 @@ class FeatureExtractor:
             points = points.copy()
             points[:, 0] = -points[:, 0]
             initial[:, 0] = -initial[:, 0]
+        if flipped:  # the noise mask in the caller's column order
             noise = noise[::-1].copy()
         timings["correct"] = (time.perf_counter() - t0) * 1e3
         timings["total"] = prep_ms + cnn_ms + timings["correct"]

@@ -151,6 +151,23 @@ def test_mirror_serves_a_scanner_mounted_the_other_way(groove, oracle):
     assert np.all(np.diff(res.points[[0, 1, 3], 0]) < 0)
 
 
+def test_columns_in_falling_x_are_read_in_rising_x(groove, oracle):
+    # A scanner (or an export) that lists its columns right to left: the same groove, the same
+    # points; the noise mask stays in the caller's column order.
+    g, p = groove
+    p = p.copy()
+    p[100] = [p[100, 0], p[100, 1] - 200.0]  # an isolated spike, flagged as noise
+    est = oracle(1.0).add(np.where(np.arange(len(p))[:, None] == 100, np.nan, p), g.truth)
+    fx = FeatureExtractor(model=est)
+    fwd, rev = fx(p), fx(p[::-1].copy())
+    assert fwd.status is rev.status is Status.OK, (fwd.message, rev.message)
+    np.testing.assert_array_equal(rev.points, fwd.points)
+    np.testing.assert_array_equal(rev.noise_mask, fwd.noise_mask[::-1])
+    assert fwd.noise_mask[100] and rev.noise_mask[len(p) - 101]
+    [b] = fx.batch(p[None, ::-1])
+    np.testing.assert_array_equal(b.noise_mask, rev.noise_mask)
+
+
 def test_constructor_checks(oracle):
     with pytest.raises(ValueError, match="method"):
         FeatureExtractor(model=oracle(), method="ransac")
@@ -212,7 +229,9 @@ def test_prepare_profile_sanitises():
     assert (m, n_valid, msg) == (6, 4, "")
     assert np.isnan(q[1]).all() and np.isnan(q[2]).all()
     q, *_ = prepare_profile(p, mirror=True)
-    assert q[0, 0] == -5.0
+    assert q[0, 0] == -5.0 and q[-1, 0] == 0.0  # rows in rising x
+    q, *_ = prepare_profile(p[::-1])
+    assert q[0, 0] == 0.0 and np.isnan(q[1]).all()
     assert prepare_profile(np.zeros((4, 2), complex))[0] is None
 
 
