@@ -78,6 +78,16 @@ def test_demo_outputs(tmp_path):
     assert rms < 2.0
 
 
+def test_evaluate_all_runs_every_method(scan, tmp_path):
+    args = ["evaluate", str(scan), "--method", "all", "--limit", "4", "--out", str(tmp_path)]
+    r = runner.invoke(app, [*args, "--no-report", "--no-progress"])
+    assert r.exit_code == 0, r.output
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    want = ["cnn-only", "cnn", "ransac", "ransac-conventional", "derivative"]
+    assert list(m["methods"]) == want
+    assert all(sum(m["methods"][k]["status_counts"].values()) == 4 for k in want)
+
+
 def test_bench_bad_data_is_one_line(tmp_path):
     bad = tmp_path / "bad.h5"
     bad.write_bytes(b"not hdf5")

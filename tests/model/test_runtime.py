@@ -179,3 +179,29 @@ def test_model_info_cli_verifies_and_reports(exported, tmp_path):
     res = CliRunner().invoke(app, ["model-info", str(bad)])
     assert res.exit_code == 2
     assert "sha256" in res.output
+
+
+def test_inference_commands_need_no_torch(tmp_path):
+    """model-info runs on onnxruntime alone; train and export without the train extra say what to
+    install in one line (exit 2), not a traceback."""
+    import subprocess
+    import sys
+
+    block = "import sys; sys.modules['torch'] = None; from weldgroove.cli import main; main()"
+
+    def run(*args):
+        return subprocess.run(
+            [sys.executable, "-c", block, *args], capture_output=True, text=True, timeout=300
+        )
+
+    res = run("model-info", "tjoint-v1")
+    assert res.returncode == 0, res.stderr
+    assert "403 behind the weights over 13 runs" in res.stdout and "0.457" in res.stdout
+    for args in (
+        ["train", "--data", "x.h5", "--out", str(tmp_path / "r"), "--epochs", "1"],
+        ["export", str(tmp_path), "--out", str(tmp_path / "m.onnx")],
+    ):
+        res = run(*args)
+        assert res.returncode == 2, res.stderr
+        assert "torch not installed" in res.stderr and "weldgroove[train]" in res.stderr
+        assert "Traceback" not in res.stderr and not (tmp_path / "r").exists()

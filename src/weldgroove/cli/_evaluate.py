@@ -326,6 +326,7 @@ def seam(
         ok = np.array([r.status is Status.OK for r in results])
         low = np.array([r.status is Status.LOW_CONFIDENCE for r in results])
         valid = ok if only_ok else ok | low
+        typer.echo(f"fitting the seam path to {int(valid.sum())} profiles …", err=True)
         try:
             path = fit_seam(to_world(pts, ds.pose), valid=valid, closed=closed, spacing_mm=spacing)
         except ValueError as exc:

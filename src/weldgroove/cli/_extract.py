@@ -272,7 +272,7 @@ def evaluate(
         groove = get_groove(ps.groove_type or "tjoint")
         every = EvalMethod.all in method
         methods = (
-            ["cnn-only", "cnn", "ransac", "derivative"]
+            ["cnn-only", "cnn", "ransac", "ransac-conventional", "derivative"]
             if every
             else list(dict.fromkeys(m.value for m in method))  # in order, each once
         )

@@ -96,6 +96,7 @@ def train(
     Example: weldgroove train --data data/tjoint-train.h5 --out runs/tjoint-v1 --epochs 120
     """
     with user_errors():
+        _need_train_extra("torch")
         from ..model.train import TrainArgs
         from ..model.train import train as run_training
 
@@ -130,7 +131,7 @@ def train(
             raise UserError(str(exc)) from exc
         typer.echo(
             f"done: best validation error {result['best_val_mm']:.4f} mm at epoch "
-            f"{result['best_epoch']}; {out}/best.pt"
+            f"{result['best_epoch'] + 1} of {result['epoch'] + 1}; {out}/best.pt"
         )
 
 
@@ -181,6 +182,7 @@ def export(
     --test-data data/tjoint-test.h5
     """
     with user_errors():
+        _need_train_extra("torch", "onnx", "onnxscript")
         from ..model.export import export_run
 
         if not run.exists():
@@ -213,7 +215,7 @@ def model_info(
     Example: weldgroove model-info tjoint-v1
     """
     with user_errors():
-        from ..model.export import card_summary
+        from ..model.card import card_summary
         from ..model.runtime import ModelError, OnnxGrooveModel
 
         try:
@@ -235,8 +237,28 @@ def _print_metrics(metrics: dict) -> None:
     typer.echo(f"held-out: {metrics.get('test_data', {}).get('path')} ({metrics.get('method')})")
     typer.echo(format_table(metrics))
     for name, sub in (metrics.get("subsets") or {}).items():
+        if not sub.get("n"):
+            continue  # the test set has no such profiles
         typer.echo(f"-- {name}")
         typer.echo(format_table(sub))
+
+
+def _need_train_extra(*modules: str) -> None:
+    """Training and export need the ``train`` extra; say how to install it, not a traceback."""
+    import importlib
+
+    missing = []
+    for m in modules:
+        try:
+            importlib.import_module(m)
+        except ImportError:
+            missing.append(m)
+    if missing:
+        raise UserError(
+            f"{', '.join(missing)} not installed: training and export need the train extra "
+            "(pip install torch==2.13.0 first, then pip install 'weldgroove[train]'; in a "
+            "checkout, pip install -e '.[train]')"
+        )
 
 
 def register(app: typer.Typer) -> None:

@@ -101,3 +101,41 @@ def read_card(path: str | Path) -> ModelCard:
 def write_card(card: ModelCard, path: str | Path) -> None:
     """Write a model card as indented JSON (keys in the model's field order)."""
     Path(path).write_text(card.model_dump_json(indent=2) + "\n", encoding="utf-8")
+
+
+def _chain(training: dict[str, Any]) -> tuple[int, int]:
+    """Runs and epochs behind a card's weights: this run's best epoch and, through ``parent``,
+    the epoch each earlier run's checkpoint was taken at (epochs are counted from 0 there)."""
+    runs, epochs = 1, int(training.get("best_epoch", training.get("epochs_run", 0) - 1)) + 1
+    parent = training.get("parent")
+    while isinstance(parent, dict):
+        runs += 1
+        epochs += int(parent.get("epoch", -1)) + 1
+        parent = parent.get("parent")
+    return runs, epochs
+
+
+def card_summary(card: ModelCard) -> dict[str, Any]:
+    """The card's key facts for a one-screen print (``weldgroove model-info``)."""
+    m = card.metrics or {}
+    t = card.training
+    path = t.get("data", {}).get("path")
+    runs, behind = _chain(t)
+    epochs = t.get("epochs_run")
+    if runs > 1:
+        epochs = f"{epochs} in its last run; {behind} behind the weights over {runs} runs"
+
+    def mm(v: Any) -> Any:
+        return round(v, 3) if isinstance(v, float) else v
+
+    return {
+        "name": card.name,
+        "groove_type": card.groove_type,
+        "points": ", ".join(card.point_names),
+        "onnx": f"{card.onnx_file} ({card.onnx_bytes} bytes, sha256 {card.onnx_sha256[:12]}…)",
+        "training data": " + ".join(path) if isinstance(path, list) else path,
+        "profiles": t.get("data", {}).get("n_profiles"),
+        "epochs": epochs,
+        "inner mean (mm)": mm(m.get("inner_mean_mm")),
+        "all mean (mm)": mm(m.get("all_mean_mm")),
+    }

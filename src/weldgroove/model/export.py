@@ -340,23 +340,3 @@ def label_subsets(groove_type: str, labels: np.ndarray) -> dict[str, np.ndarray]
         return {}
     open_root = np.linalg.norm(labels[:, 1] - labels[:, 3], axis=1) < 0.01
     return {"open_root": open_root, "root_pass": ~open_root}
-
-
-def card_summary(card: ModelCard) -> dict[str, Any]:
-    """The card's key facts for a one-screen print (``weldgroove model-info``)."""
-    m = card.metrics or {}
-    return {
-        "name": card.name,
-        "groove_type": card.groove_type,
-        "points": ", ".join(card.point_names),
-        "onnx": f"{card.onnx_file} ({card.onnx_bytes} bytes, sha256 {card.onnx_sha256[:12]}…)",
-        "training data": _paths(card.training.get("data", {}).get("path")),
-        "profiles": card.training.get("data", {}).get("n_profiles"),
-        "epochs": card.training.get("epochs_run"),
-        "inner mean (mm)": m.get("inner_mean_mm"),
-        "all mean (mm)": m.get("all_mean_mm"),
-    }
-
-
-def _paths(path: str | list[str] | None) -> str | None:
-    return " + ".join(path) if isinstance(path, list) else path

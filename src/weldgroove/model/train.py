@@ -536,7 +536,8 @@ def train(
         history = list(resume_ckpt.get("history", []))
         initial_val = float(resume_ckpt.get("initial_val_mm", math.nan))
         console.print(
-            f"resuming {out} at epoch {start_epoch} (best {best_val:.3f} mm at {best_epoch})"
+            f"resuming {out} after epoch {start_epoch} (best {best_val:.3f} mm at epoch "
+            f"{best_epoch + 1})"
         )
     else:
         initial_val = evaluate(model, val_x, val_y, enc.scale_mm, inner)["mean_mm"]
@@ -627,7 +628,7 @@ def train(
                 _save(ckpt, out / BEST)
             info = (
                 f"train {train_loss:.3f} mm · val {val['mean_mm']:.3f} mm "
-                f"(inner {val['inner_mm']:.3f}) · best {best_val:.3f} @ {best_epoch}"
+                f"(inner {val['inner_mm']:.3f}) · best {best_val:.3f} @ {best_epoch + 1}"
             )
             bar.update(t_epochs, advance=1, info=info)
             if progress and not console.is_terminal:

@@ -165,7 +165,8 @@ class WorkerPool:
             raise ValueError(f"workers must be ≥ 1, got {workers}")
         if not bpy_available():
             raise BlenderUnavailableError(
-                "bpy is not installed: pip install -e '.[blender]' (bpy needs Python 3.11)"
+                "bpy is not installed: pip install 'weldgroove[blender]' (in a checkout: pip install "
+                "-e '.[blender]'; bpy needs Python 3.11)"
             )
         self.n = workers
         self.log_dir = Path(log_dir)
