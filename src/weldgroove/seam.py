@@ -125,14 +125,14 @@ class SeamPath:
         return cols
 
 
-def _fit_eval(t: np.ndarray, y: np.ndarray, t_out: np.ndarray, period: float | None) -> np.ndarray:
-    """Smoothing spline (GCV) of y(t) evaluated at t_out; periodic data padded by a third each side."""
+def _fit(t: np.ndarray, y: np.ndarray, period: float | None):
+    """Smoothing spline (GCV) of y(t); periodic data padded by a third each side."""
     if period is not None:
         pad = t < t[0] + period / 3
         pad_hi = t > t[-1] - period / 3
         t = np.concatenate([t[pad_hi] - period, t, t[pad] + period])
         y = np.concatenate([y[pad_hi], y, y[pad]])
-    return make_smoothing_spline(t, y)(t_out)
+    return make_smoothing_spline(t, y)
 
 
 def fit_seam(
@@ -206,14 +206,13 @@ def fit_seam(
         )
     period = t[-1] + float(np.linalg.norm(ref[-1] - ref[0])) if closed else None
 
+    fits: dict[bytes, list] = {}  # one fit per set of profiles: the last judged is the final
+
     def curves_at(sel: np.ndarray, t_out: np.ndarray) -> np.ndarray:
-        return np.stack(
-            [
-                np.stack([_fit_eval(t[sel], w[sel, j, c], t_out, period) for c in range(3)], -1)
-                for j in range(k)
-            ],
-            axis=1,
-        )
+        key = sel.tobytes()
+        if key not in fits:
+            fits[key] = [[_fit(t[sel], w[sel, j, c], period) for c in range(3)] for j in range(k)]
+        return np.stack([np.stack([f(t_out) for f in row], -1) for row in fits[key]], axis=1)
 
     # Robustness: judge every profile against a fit, drop the far ones, refit without them, and
     # judge again (an outlier drags its neighbours' first fit; they come back in the next round).
