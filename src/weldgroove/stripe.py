@@ -64,7 +64,8 @@ class StripeParams:
     ----------
     median_ksize : int
         Aperture of the median filter applied before the colour mask, px (odd; 1 = none).
-        rendering.md: a 5 px median erases stripes thinner than ≈ 5 px.
+        rendering.md warns that a 5 px median erases thin stripes; with the default mask
+        (closing 5 × 5, opening 3 × 3) a flat stripe of 3 px survives, 1–2 px do not.
     hue_bands : tuple of (int, int)
         OpenCV hue ranges (0–180) that count as red; red wraps around 0.
     s_min, v_min : int
@@ -162,8 +163,9 @@ def stripe_intensity(image: np.ndarray, params: StripeParams | None = None) -> n
     Parameters
     ----------
     image : ndarray, shape (H, W, 3) or (H, W)
-        A BGR camera image, or an already grayscale ideal image (returned as float unchanged: the
-        paper's ideal images hold only the laser line).
+        A BGR camera image, or an already grayscale ideal image (the paper's ideal images hold
+        only the laser line), brought to the 0–255 scale as is: uint8 unchanged, uint16 / 257,
+        float (on a 0–1 scale) × 255.
     params : StripeParams, optional
 
     Returns

@@ -67,3 +67,59 @@ def test_render_writes_a_blender_dataset(tmp_path: Path) -> None:
     np.testing.assert_array_equal(d.meta["n_ghost"], np.sum(off > 0.5, axis=1))
     assert len(list(keep.glob("*_render.png"))) == 2
     assert len(list(keep.glob("*.exr"))) == 2
+
+
+def test_render_checks_its_output_before_rendering(tmp_path: Path) -> None:
+    """No frame is rendered for an output it could not write or must not replace."""
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+
+    existing = tmp_path / "old.h5"
+    existing.write_bytes(b"an earlier dataset")
+    (tmp_path / "dir.h5").mkdir()
+    base = ["render", "--n", "1", "--no-progress"]
+    for out, says in (
+        (existing, "exists; pass --overwrite to replace it"),
+        (tmp_path / "dir.h5", "is a directory"),
+        (existing / "x.h5", "is a file, not a folder"),
+    ):
+        res = CliRunner().invoke(app, [*base, "--out", str(out)])
+        assert res.exit_code == 2 and says in res.output, res.output
+    assert existing.read_bytes() == b"an earlier dataset"
+    res = CliRunner().invoke(app, [*base, "--out", str(tmp_path / "s.h5"), "--seed", "-1"])
+    assert res.exit_code == 2 and "--seed" in res.output
+
+
+@pytest.mark.blender
+def test_a_frame_that_cannot_be_read_is_left_out(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """An unreadable EXR (OpenEXR raises RuntimeError) costs its frame; when every frame fails,
+    one line and exit 2, and no file."""
+    pytest.importorskip("bpy")
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+    from weldgroove.simulate.blender import render as render_mod
+
+    real = render_mod.profiles_from_files
+    bad = {"p01"}
+
+    def flaky(prefix, *a, **k):
+        if Path(prefix).name.split("_")[-1] in bad:
+            raise RuntimeError(f"Unable to open '{prefix}.exr' for read")
+        return real(prefix, *a, **k)
+
+    monkeypatch.setattr(render_mod, "profiles_from_files", flaky)
+    args = ["render", "--n", "2", "--samples", "2", "--resolution", "160x120", "--no-progress"]
+    args += ["--poses-per-scene", "2", "--seed", "3"]
+    out = tmp_path / "b.h5"
+    res = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "wrote 1 profiles" in res.output and "(1 frames failed)" in res.output
+    bad.add("p00")
+    res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "none.h5")])
+    assert res.exit_code == 2 and "all 2 frames failed to render; nothing written" in res.output
+    assert "Traceback" not in res.output and not (tmp_path / "none.h5").exists()
+    assert not list(tmp_path.glob(".*.tmp"))

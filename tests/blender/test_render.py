@@ -5,6 +5,7 @@ Needs the ``blender`` extra; skipped cleanly where bpy is not installed.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -137,3 +138,49 @@ def test_failed_frames_cost_one_frame_and_the_worker_restarts(
         pool._workers[0].proc.wait()
         again = list(pool.render([Frame(2, good.scene, good.pose, str(tmp_path / "c"), 1)]))
         assert again[0].ok
+
+
+def test_an_abandoned_render_leaves_no_worker_running(rendered: dict, tmp_path: Path) -> None:
+    """Leaving ``render`` early (an interrupt, an error in the caller) kills the workers at once,
+    and no worker starts after the pool is closed (a Ctrl-C used to leave an orphan)."""
+    import weldgroove.simulate.blender.pool as pool_mod
+
+    good = rendered["results"][0].frame
+    started: list = []
+    real = pool_mod._Worker.__init__
+
+    def track(self, *a, **k):
+        real(self, *a, **k)
+        started.append(self)
+
+    pool_mod._Worker.__init__ = track
+    try:
+        frames = [Frame(i, good.scene, good.pose, str(tmp_path / f"f{i}"), 1) for i in range(6)]
+        with WorkerPool(2, tmp_path / "logs") as pool:
+            it = pool.render(frames)
+            next(it)
+            with pytest.raises(KeyboardInterrupt):
+                it.throw(KeyboardInterrupt)  # a Ctrl-C while the caller waits for a frame
+            assert pool._closed and all(w is None for w in pool._workers)
+            with pytest.raises(RuntimeError, match="closed"):
+                pool._get(0)
+        time.sleep(0.5)
+        assert started and all(w.proc.poll() is not None for w in started)
+    finally:
+        pool_mod._Worker.__init__ = real
+
+
+def test_a_timed_out_frame_costs_that_frame_only(rendered: dict, tmp_path: Path) -> None:
+    good = rendered["results"][0].frame
+    frames = [Frame(i, good.scene, good.pose, str(tmp_path / f"t{i}"), 1) for i in range(2)]
+    with WorkerPool(1, tmp_path / "logs", frame_timeout=0.5) as pool:
+        [first] = pool.render(frames[:1])
+        assert not first.ok and "in 0.5 s" in first.error
+        pool.timeout = 600.0
+        again = list(pool.render(frames[1:]))
+        assert again[0].ok, again[0].error
+        # Leaving a render early skips its other frames; the pool goes on serving.
+        it = pool.render(frames * 3)
+        assert next(it).ok
+        it.close()
+        assert [r.ok for r in pool.render(frames[:1])] == [True]

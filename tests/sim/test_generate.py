@@ -267,6 +267,17 @@ def test_cli_option_mistakes_are_one_line(tmp_path):
     assert res.exit_code == 2
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and f"{bad}:3:4: not valid YAML" in lines[0], res.output
+    binary = tmp_path / "utf16.yaml"
+    binary.write_bytes(b"\xff\xfe\x00bad")
+    res = runner.invoke(
+        app, ["simulate", "--n", "5", "--out", str(tmp_path / "a.h5"), "--config", str(binary)]
+    )
+    assert res.exit_code == 2 and f"{binary}: not a UTF-8 text file" in res.output, res.output
+    for seed in ("-1", str(2**32)):  # the simulator's streams are seeded by 32 bits
+        res = runner.invoke(
+            app, ["simulate", "--n", "1", "--out", str(tmp_path / "s.h5"), "--seed", seed]
+        )
+        assert res.exit_code == 2 and "--seed" in res.output and "Traceback" not in res.output
     data = tmp_path / "d.h5"
     assert runner.invoke(app, ["simulate", "--n", "4", "--out", str(data)]).exit_code == 0
     res = runner.invoke(app, ["show", str(data), "--out", str(tmp_path / "fig.xyz")])

@@ -28,7 +28,9 @@ def render(
     out: Path = typer.Option(..., "--out", help="Dataset file to write (HDF5, schema v1)."),
     samples: int = typer.Option(16, "--samples", min=1, help="Cycles samples per pixel."),
     workers: int = typer.Option(1, "--workers", min=1, help="Blender worker processes."),
-    seed: int = typer.Option(0, "--seed", help="Seeds scenes, poses, looks and Cycles."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=2**32 - 1, help="Seeds scenes, poses, looks and Cycles."
+    ),
     resolution: str = typer.Option("640x480", "--resolution", help="Camera image size WxH."),
     keep_images: Path | None = typer.Option(
         None, "--keep-images", help="Keep every frame's render, ideal image and EXR here."
@@ -56,6 +58,7 @@ def render(
     threads: int = typer.Option(
         0, "--threads", min=0, help="Cycles threads per worker (0: cores / workers)."
     ),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
     """Render T-joint scans in Blender (Cycles) and write them as a dataset (backend 'blender').
@@ -78,6 +81,17 @@ def render(
             raise UserError(f"--points must be exr or triangulate, got {points!r}")
         if out.suffix not in (".h5", ".hdf5"):
             raise UserError(f"--out must be an .h5 file, got {out}")
+        # Before any frame is rendered, not after.
+        if out.is_dir():
+            raise UserError(f"--out {out} is a directory; name the dataset file to write")
+        above = next((a for a in out.parents if a.exists()), None)
+        if above is not None and not above.is_dir():
+            raise UserError(f"--out {out}: {above} is a file, not a folder")
+        if out.exists() and not overwrite:
+            raise UserError(f"{out} exists; pass --overwrite to replace it")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if not os.access(out.parent, os.W_OK):
+            raise UserError(f"--out {out}: cannot write into {out.parent}")
         from ..simulate.config import ConfigError, load_config
 
         over: dict = {"poses_per_scene": poses_per_scene} if poses_per_scene else {}
@@ -134,6 +148,8 @@ def render(
             raise UserError(str(exc)) from None
         except ValueError as exc:  # a scan plan that cannot be made (a sector of no width)
             raise UserError(str(exc)) from None
+        except RuntimeError as exc:  # every frame failed: nothing to write
+            raise UserError(f"{exc}; nothing written (each frame's reason is above)") from None
         typer.echo(f"wrote {res['written']} profiles to {out} ({res['failed']} frames failed)")
 
 

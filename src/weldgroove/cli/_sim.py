@@ -25,7 +25,9 @@ def simulate(
     n: int = typer.Option(1000, "--n", min=1, help="Number of profiles."),
     groove: _Groove = typer.Option(_Groove.tjoint, "--groove", help="Groove type."),
     workers: int = typer.Option(1, "--workers", "-w", min=1, help="Worker processes."),
-    seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same data)."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=2**32 - 1, help="Random seed (same seed, same data)."
+    ),
     distribution: str = typer.Option(
         "train", "--distribution", help="train | test (configs/*.yaml)."
     ),

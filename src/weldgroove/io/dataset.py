@@ -397,14 +397,15 @@ class DatasetWriter:
         try:
             f.close()
         finally:
-            if exc_type is None:
-                # mkstemp creates 0600; give the finished file the usual umask permissions
-                mask = os.umask(0)
-                os.umask(mask)
-                os.chmod(tmp, 0o666 & ~mask)
-                os.replace(tmp, self.path)
-            else:
-                tmp.unlink(missing_ok=True)
+            try:
+                if exc_type is None:
+                    # mkstemp creates 0600; give the finished file the usual umask permissions
+                    mask = os.umask(0)
+                    os.umask(mask)
+                    os.chmod(tmp, 0o666 & ~mask)
+                    os.replace(tmp, self.path)
+            finally:
+                tmp.unlink(missing_ok=True)  # gone after the rename; after a failure, never left
 
 
 def _json_default(o):

@@ -268,7 +268,14 @@ def _config_text(config_file: str | Path) -> tuple[str, str]:
     """The text of a user config: a file, or else the name of a shipped one."""
     p = Path(config_file)
     if p.is_file():
-        return p.read_text(), str(p)
+        try:
+            return p.read_text(encoding="utf-8"), str(p)
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                f"{p}: not a UTF-8 text file ({exc.reason} at byte {exc.start})"
+            ) from None
+        except OSError as exc:
+            raise ConfigError(f"{p}: cannot read ({exc.strerror or exc})") from None
     name = str(config_file)
     for folder in _CONFIG_FOLDERS:
         if name in _yaml_names(folder):

@@ -100,16 +100,25 @@ def render(
     out.mkdir(parents=True, exist_ok=True)
     (out / "frames").mkdir(exist_ok=True)
     plans_path = out / "plans.json"
-    if plans_path.exists():
-        plans = _plans_from_json(json.loads(plans_path.read_text()))
-    else:
-        plans = sample_plans(n, np.random.default_rng(seed), spec)
-        plans_path.write_text(json.dumps(_plans_to_json(plans)))
     settings = RenderSettings(width=width, height=height, samples=samples, threads=threads)
     from .camera import scanner_camera
 
     cam = scanner_camera(spec, width, height)
     camera = {"K": cam.K.tolist(), "R": cam.R.tolist(), "center": cam.center.tolist()}
+    run = {"n": n, "seed": seed, "width": width, "height": height, "samples": samples}
+    run_path = out / "run.json"
+    if plans_path.exists():
+        # Resuming: only the run that made the folder (frames of two cameras would be mixed).
+        had = json.loads(run_path.read_text()) if run_path.exists() else None
+        if had is not None and had != run:
+            raise SystemExit(
+                f"{out} holds a run with {had}; resume it with those arguments or use another folder"
+            )
+        plans = _plans_from_json(json.loads(plans_path.read_text()))
+    else:
+        plans = sample_plans(n, np.random.default_rng(seed), spec)
+        plans_path.write_text(json.dumps(_plans_to_json(plans)))
+    run_path.write_text(json.dumps(run))
     (out / "settings.json").write_text(json.dumps({**asdict(settings), "camera": camera}))
     todo = []
     for p in plans:

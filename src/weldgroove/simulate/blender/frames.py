@@ -18,6 +18,7 @@ from ...stripe import (
     extract_stripe,
     lookup_positions,
     points_to_profile,
+    stripe_intensity,
     triangulate,
     world_to_sensor,
 )
@@ -111,10 +112,11 @@ def profiles_from_files(
     prof = spec.quantise(points_to_profile(ps, spec, weight, max_gap))
     prof_tri = spec.quantise(points_to_profile(triangulate(rows, camera), spec, weight, max_gap))
     prof_i = points_to_profile(ps_i, spec, weight_i, max_gap)
-    stripe = extract_stripe(render, StripeParams(mode="all", threshold=p.threshold))[1] > 0
-    red = render[..., 2]
-    n_stripe = max(int(np.count_nonzero(red[:, stripe] > p.threshold)), 1)
-    sat = float(np.count_nonzero(red[:, stripe] >= 255)) / n_stripe
+    # The stripe's pixels are those the extraction weighs (red, above the threshold), not every
+    # pixel of a stripe column (the lit background there counted too).
+    on_stripe = stripe_intensity(render, p) > p.threshold
+    n_stripe = max(int(np.count_nonzero(on_stripe)), 1)
+    sat = float(np.count_nonzero(on_stripe & (render[..., 2] >= 255))) / n_stripe
     return FrameProfiles(
         profile=prof,
         profile_tri=prof_tri,

@@ -85,8 +85,13 @@ class _Worker:
             text=True,
             bufsize=1,
         )
+        self._busy = threading.Lock()  # one frame in flight (a render left early may still own it)
 
     def request(self, frame: Frame, timeout: float) -> dict:
+        with self._busy:
+            return self._request(frame, timeout)
+
+    def _request(self, frame: Frame, timeout: float) -> dict:
         assert self.proc.stdin is not None and self.proc.stdout is not None
         req = {
             "id": frame.index,
@@ -105,8 +110,9 @@ class _Worker:
         reader.join(timeout)
         if reader.is_alive():
             self.proc.kill()
+            self.proc.wait()  # dead before the pool looks at it again: the next frame restarts it
             raise TimeoutError(
-                f"frame {frame.index}: no answer from the Blender worker in {timeout:.0f} s"
+                f"frame {frame.index}: no answer from the Blender worker in {timeout:g} s"
             )
         line = box[0] if box else ""
         if not line:
@@ -127,6 +133,12 @@ class _Worker:
 
     def alive(self) -> bool:
         return self.proc.poll() is None
+
+    def kill(self) -> None:
+        if self.alive():
+            self.proc.kill()
+            self.proc.wait()
+        self.log.close()
 
     def stop(self) -> None:
         if self.alive():
@@ -177,20 +189,32 @@ class WorkerPool:
         self.env.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
         self.nice = nice
         self._workers: list[_Worker | None] = [None] * workers
+        self._lock = threading.Lock()
+        self._closed = False
 
     def __enter__(self) -> WorkerPool:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        # Leaving on an error or an interrupt: kill the renders now rather than wait for them.
+        self.close(kill=exc_type is not None)
 
-    def close(self) -> None:
-        for w in self._workers:
+    def close(self, kill: bool = False) -> None:
+        """Stop the workers (``kill``: at once, abandoning their frames); no new ones start."""
+        with self._lock:
+            self._closed = True
+            workers, self._workers = self._workers, [None] * self.n
+        for w in workers:
             if w is not None:
-                w.stop()
-        self._workers = [None] * self.n
+                w.kill() if kill else w.stop()
 
     def _get(self, k: int) -> _Worker:
+        with self._lock:
+            if self._closed:
+                raise RuntimeError("the worker pool is closed")
+            return self._start(k)
+
+    def _start(self, k: int) -> _Worker:
         w = self._workers[k]
         if w is None or not w.alive():
             if w is not None:
@@ -209,7 +233,14 @@ class WorkerPool:
     def render(
         self, frames: Iterable[Frame], progress: Callable[[FrameResult], None] | None = None
     ) -> Iterator[FrameResult]:
-        """Render frames on all workers; yield each result as it completes."""
+        """Render frames on all workers; yield each result as it completes.
+
+        Abandoning the iteration (``close()``) skips the frames not yet started; an exception
+        thrown into it (an interrupt) also kills the workers and closes the pool.
+        """
+        if self._closed:
+            raise RuntimeError("the worker pool is closed")
+        cancel = threading.Event()
         todo: queue.Queue[Frame | None] = queue.Queue()
         done: queue.Queue[FrameResult] = queue.Queue()
         n_frames = 0
@@ -221,6 +252,9 @@ class WorkerPool:
 
         def run(k: int) -> None:
             while (fr := todo.get()) is not None:
+                if cancel.is_set() or self._closed:  # every frame still gets its result
+                    done.put(FrameResult(fr, False, {}, "not rendered: the render was stopped"))
+                    continue
                 t0 = time.perf_counter()
                 try:
                     rep = self._get(k).request(fr, self.timeout)
@@ -237,10 +271,19 @@ class WorkerPool:
         threads = [threading.Thread(target=run, args=(k,), daemon=True) for k in range(self.n)]
         for t in threads:
             t.start()
-        for _ in range(n_frames):
-            res = done.get()
-            if progress is not None:
-                progress(res)
-            yield res
+        try:
+            for _ in range(n_frames):
+                res = done.get()
+                if progress is not None:
+                    progress(res)
+                yield res
+        except GeneratorExit:
+            cancel.set()  # the caller wants no more results: start no further frame
+            raise
+        except BaseException:
+            # An interrupt or an error in the caller: no worker takes another frame.
+            cancel.set()
+            self.close(kill=True)
+            raise
         for t in threads:
             t.join()

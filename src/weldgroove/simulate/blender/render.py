@@ -351,7 +351,7 @@ def render_plans(
             if res.ok:
                 try:
                     prof = profiles_from_files(res.frame.prefix, res.frame.pose, spec, cam, stripe)
-                except (OSError, ValueError) as exc:
+                except (OSError, ValueError, RuntimeError) as exc:  # OpenEXR: RuntimeError
                     err = f"extraction failed: {exc}"
             if not keep_images:
                 for suffix in ("_render.png", "_ideal.png", ".exr"):
