@@ -18,8 +18,8 @@ def _resolution(text: str) -> tuple[int, int]:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise UserError(f"--resolution must look like 640x480, got {text!r}") from None
-    if w < 16 or h < 16:
-        raise UserError(f"--resolution must be at least 16x16, got {text!r}")
+    if w < 64 or h < 48:  # narrower images leave no column for the 640-point profile
+        raise UserError(f"--resolution must be at least 64x48, got {text!r}")
     return w, h
 
 

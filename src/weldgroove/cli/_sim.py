@@ -162,11 +162,20 @@ def info(file: Path = typer.Argument(..., help="Dataset file (.h5).")) -> None:
         typer.echo(f"groove {ds.groove_type} ({', '.join(ds.point_names)}); scanner {ds.spec.name}")
         typer.echo(
             f"created {a.get('created')} by weldgroove {a.get('version')}; "
-            f"distribution {gen.get('distribution', '?')}, seed {cfg.get('seed', '?')}, mode {cfg.get('mode', '?')}"
+            f"distribution {gen.get('distribution', '?')}, seed {cfg.get('seed', '?')}, mode {cfg.get('mode', '?')}, "
+            f"backend {cfg.get('backend', gen.get('backend', '?'))}"
         )
         valid = np.isfinite(ds.profiles[..., 0]).mean()
         typer.echo(f"valid points {100 * valid:.1f} %")
-        for k in ("phi_deg", "psi_deg", "root_width", "groove_angle", "n_ghost", "n_spike"):
+        for k in (
+            "phi_deg",
+            "psi_deg",
+            "root_width",
+            "groove_angle",
+            "n_ghost",
+            "n_spike",
+            "saturated",
+        ):
             if k in ds.meta:
                 v = ds.meta[k].astype(float)
                 typer.echo(

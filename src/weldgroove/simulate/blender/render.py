@@ -441,7 +441,8 @@ def write_dataset(
     spec = scanner_from(config)
     plans = plans_from_config(config, n, seed, scan)
     file_config = {
-        "generator": config.to_json_dict(),
+        # the scenes' config; the frames were rendered by Blender, not the ray caster it names
+        "generator": {**config.to_json_dict(), "backend": "blender"},
         "seed": int(seed),
         "n": int(n),
         "mode": "random" if scan is None else "scan",
