@@ -10,7 +10,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import UserError, user_errors
+from ._common import UserError, check_output_file, user_errors
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -81,12 +81,7 @@ def render(
             raise UserError(f"--points must be exr or triangulate, got {points!r}")
         if out.suffix not in (".h5", ".hdf5"):
             raise UserError(f"--out must be an .h5 file, got {out}")
-        # Before any frame is rendered, not after.
-        if out.is_dir():
-            raise UserError(f"--out {out} is a directory; name the dataset file to write")
-        above = next((a for a in out.parents if a.exists()), None)
-        if above is not None and not above.is_dir():
-            raise UserError(f"--out {out}: {above} is a file, not a folder")
+        check_output_file(out, None, "dataset")  # before any frame is rendered, not after
         if out.exists() and not overwrite:
             raise UserError(f"{out} exists; pass --overwrite to replace it")
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -32,9 +32,15 @@ def user_errors() -> Iterator[None]:
         sys.exit(2)
 
 
-def check_output_file(out: Path, source: Path, what: str) -> None:
-    """Refuse an ``--out`` that is the input file or a directory (``what``: the file to write)."""
-    if out.exists() and source.exists() and out.resolve() == source.resolve():
+def check_output_file(out: Path, source: Path | None, what: str) -> None:
+    """Refuse an ``--out`` that is the input file (``source``, if any), a directory or a path below
+    a file (``what``: the file to write)."""
+    if (
+        source is not None
+        and out.exists()
+        and source.exists()
+        and out.resolve() == source.resolve()
+    ):
         raise UserError(f"--out {out} is the input file; name another file for the {what}")
     if out.is_dir():
         raise UserError(f"--out {out} is a directory; name the {what} file to write")
