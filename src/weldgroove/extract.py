@@ -730,7 +730,8 @@ class FeatureExtractor:
         groove = self.groove
         k = groove.num_points
         out: list[GrooveFeatures | None] = [None] * len(items)
-        ready: dict[int, list[tuple[int, np.ndarray, int, float]]] = {}
+        # by profile length: (index, profile, valid points, prepare ms, spike mask, flipped)
+        ready: dict[int, list[tuple[int, np.ndarray, int, float, np.ndarray, bool]]] = {}
         for i, raw in enumerate(items):
             t0 = time.perf_counter()
             p, m, n_valid, flipped, msg = _prepare(raw, self.mirror, prm.max_abs_mm)

@@ -32,18 +32,18 @@ def user_errors() -> Iterator[None]:
         sys.exit(2)
 
 
-def check_output_file(out: Path, source: Path | None, what: str) -> None:
-    """Refuse an ``--out`` that is the input file (``source``, if any), a directory or a path below
-    a file (``what``: the file to write)."""
+def check_output_file(out: Path, source: Path | None, what: str, option: str = "--out") -> None:
+    """Refuse an output path (``option``) that is the input file (``source``, if any), a
+    directory or a path below a file (``what``: the file to write)."""
     if (
         source is not None
         and out.exists()
         and source.exists()
         and out.resolve() == source.resolve()
     ):
-        raise UserError(f"--out {out} is the input file; name another file for the {what}")
+        raise UserError(f"{option} {out} is the input file; name another file for the {what}")
     if out.is_dir():
-        raise UserError(f"--out {out} is a directory; name the {what} file to write")
+        raise UserError(f"{option} {out} is a directory; name the {what} file to write")
     above = next((a for a in out.parents if a.exists()), None)
     if above is not None and not above.is_dir():
-        raise UserError(f"--out {out}: {above} is a file, not a folder")
+        raise UserError(f"{option} {out}: {above} is a file, not a folder")

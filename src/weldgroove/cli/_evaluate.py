@@ -90,8 +90,7 @@ def bench(
         from ..model.runtime import ModelError
 
         if json_out is not None:  # before minutes of timing, not after
-            if json_out.is_dir():
-                raise UserError(f"--json {json_out} is a directory; name the JSON file to write")
+            check_output_file(json_out, data, "JSON", "--json")
             json_out.parent.mkdir(parents=True, exist_ok=True)
             if not os.access(json_out.parent, os.W_OK):
                 raise UserError(f"--json {json_out}: cannot write into {json_out.parent}")
@@ -297,8 +296,7 @@ def seam(
         if plot is not None:
             if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
                 raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
-            if plot.is_dir():
-                raise UserError(f"--plot {plot} is a directory; name the image file to write")
+            check_output_file(plot, data, "image", "--plot")
             plot.parent.mkdir(parents=True, exist_ok=True)
         if method not in ("cnn", "cnn-only", "ransac", "derivative"):
             raise UserError(f"unknown --method {method!r}; use cnn, cnn-only, ransac or derivative")
