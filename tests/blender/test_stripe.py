@@ -166,3 +166,26 @@ def test_points_to_profile_keeps_the_brighter_of_two_overlapping_segments() -> N
     ok = np.isfinite(prof[:, 1])
     assert ok.any()
     assert np.allclose(prof[ok, 1], 260.0)
+
+
+def test_blender_pngs_are_read_without_libpng_warnings(tmp_path, capfd) -> None:
+    """Blender writes two eXIf chunks into its PNGs; reading them must not print libpng's
+    "eXIf: duplicate" twice a frame, and the pixels are the same."""
+    import zlib
+
+    import cv2
+
+    from weldgroove.simulate.blender.frames import _imread
+
+    img = (np.arange(24 * 32 * 3) % 251).astype(np.uint8).reshape(24, 32, 3)
+    png = cv2.imencode(".png", img)[1].tobytes()
+    body = b"MM\x00*\x00\x00\x00\x08\x00\x00\x00\x00"  # an empty big-endian TIFF header
+    chunk = len(body).to_bytes(4, "big") + b"eXIf" + body
+    chunk += zlib.crc32(b"eXIf" + body).to_bytes(4, "big")
+    ihdr_end = 8 + 12 + 13
+    doubled = png[:ihdr_end] + chunk + png[ihdr_end:-12] + chunk + png[-12:]
+    path = tmp_path / "frame_render.png"
+    path.write_bytes(doubled)
+    capfd.readouterr()
+    np.testing.assert_array_equal(_imread(path, cv2.IMREAD_COLOR), img)
+    assert "libpng" not in capfd.readouterr().err

@@ -62,8 +62,27 @@ class FrameProfiles:
     saturated: float
 
 
+def _png_without_exif(data: bytes) -> bytes:
+    """The PNG ``data`` without its eXIf chunks: Blender writes two, and libpng warns about the
+    second on every read ("eXIf: duplicate", twice a frame on stderr). Pixels are untouched."""
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        return data
+    out, i = [data[:8]], 8
+    while i + 8 <= len(data):
+        n = int.from_bytes(data[i : i + 4], "big")
+        end = i + 12 + n
+        if data[i + 4 : i + 8] != b"eXIf":
+            out.append(data[i:end])
+        i = end
+    return b"".join(out)
+
+
 def _imread(path: Path, flags: int) -> np.ndarray:
-    img = cv2.imread(str(path), flags)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise FileNotFoundError(f"{path}: cannot read the image ({exc.strerror or exc})") from None
+    img = cv2.imdecode(np.frombuffer(_png_without_exif(data), np.uint8), flags)
     if img is None:
         raise FileNotFoundError(f"{path}: cannot read the image")
     return img
