@@ -173,7 +173,14 @@ def test_seam_cli_refuses_what_is_not_one_joints_scan(tmp_path):
     res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out), "--spacing", "5"])
     assert res.exit_code == 0 and "(closed)" in res.output, res.output
     out.unlink()
+    with h5py.File(scan, "r+") as f:  # the same scan, shuffled
+        order = np.random.default_rng(0).permutation(30)
+        phi = f["meta/phi_deg"][:]
+        f["meta/phi_deg"][:] = phi[order]
+    res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out)])
+    assert res.exit_code == 2 and "not in scan order" in res.output and not out.exists()
     with h5py.File(scan, "r+") as f:
+        f["meta/phi_deg"][:] = phi
         f["meta/joint_id"][:10] = 7
     res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out)])
     assert res.exit_code == 2 and "profiles of 2 joints" in res.output and not out.exists()

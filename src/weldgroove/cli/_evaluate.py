@@ -292,6 +292,15 @@ def seam(
                 f"{data}: profiles of {len(joints)} joints (meta joint_id); a seam path is fitted "
                 "to the scan of one joint (weldgroove simulate --scan full|sector)"
             )
+        phi = np.radians(np.asarray(ds.meta.get("phi_deg", []), float))
+        steps = np.diff(np.unwrap(phi[np.isfinite(phi)]))
+        steps = steps[steps != 0]
+        back = min(np.mean(steps > 0), np.mean(steps < 0)) if steps.size >= 8 else 0.0
+        if back > 0.05:
+            raise UserError(
+                f"{data}: φ (meta phi_deg) runs against the scan's direction at {back:.0%} of the "
+                "steps between profiles: the profiles are not in scan order"
+            )
         check_output_file(out, data, "seam path")
         if plot is not None:
             if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
