@@ -205,7 +205,7 @@ def grey_gravity(
     -------
     rows : ndarray of float64, shape (W,)
         Centre row per column (pixel-index units, see the module docstring); NaN where the column
-        holds no stripe.
+        holds no stripe, or one cut off by the image's first or last row.
     weight : ndarray of float64, shape (W,)
         Sum of the weights (intensity − threshold) of the rows used, the column's "moment 0";
         0 where invalid.
@@ -229,7 +229,9 @@ def grey_gravity(
     m0 = wts.sum(axis=0)
     m1 = (wts * np.arange(h, dtype=np.float64)[:, None]).sum(axis=0)
     count = above.sum(axis=0)
-    ok = (m0 > 0) & (count >= p.min_pixels)
+    # A stripe that runs off the image (a used row on its first or last row) has lost part of
+    # its profile, and its centre is pulled inwards: no measurement rather than a biased one.
+    ok = (m0 > 0) & (count >= p.min_pixels) & ~(above[0] | above[-1])
     rows = np.full(w, np.nan)
     rows[ok] = m1[ok] / m0[ok]
     return rows, np.where(ok, m0, 0.0)

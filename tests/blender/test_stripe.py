@@ -189,3 +189,12 @@ def test_blender_pngs_are_read_without_libpng_warnings(tmp_path, capfd) -> None:
     capfd.readouterr()
     np.testing.assert_array_equal(_imread(path, cv2.IMREAD_COLOR), img)
     assert "libpng" not in capfd.readouterr().err
+
+
+def test_a_stripe_cut_off_by_the_image_border_is_not_measured() -> None:
+    rows = np.arange(40.0)[:, None]
+    centres = np.array([0.3, 1.0, 20.0, 38.8])  # the first two and the last run off the image
+    gray = 200.0 * np.exp(-0.5 * ((rows - centres[None, :]) / 1.5) ** 2)
+    got, weight = grey_gravity(gray)
+    assert np.isnan(got[[0, 1, 3]]).all() and (weight[[0, 1, 3]] == 0).all()
+    assert got[2] == pytest.approx(20.0, abs=0.01)
