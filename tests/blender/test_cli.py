@@ -123,3 +123,49 @@ def test_a_frame_that_cannot_be_read_is_left_out(
     assert res.exit_code == 2 and "all 2 frames failed to render; nothing written" in res.output
     assert "Traceback" not in res.output and not (tmp_path / "none.h5").exists()
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+@pytest.mark.blender
+def test_an_interrupted_render_resumes_where_it_stopped(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """Finished frames wait in OUT.parts/; the same command finishes the run and gives the file
+    an uninterrupted run gives; other arguments are refused unless --overwrite."""
+    pytest.importorskip("bpy")
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+    from weldgroove.io.dataset import load_dataset
+    from weldgroove.simulate.blender import render as render_mod
+
+    args = ["render", "--n", "3", "--samples", "2", "--resolution", "160x120", "--no-progress"]
+    args += ["--poses-per-scene", "3", "--seed", "4"]
+    whole = tmp_path / "whole.h5"
+    assert CliRunner().invoke(app, [*args, "--out", str(whole)]).exit_code == 0
+    assert not (tmp_path / "whole.h5.parts").exists()
+
+    real = render_mod.profiles_from_files
+    seen: list[str] = []
+
+    def interrupt_third(prefix, *a, **k):
+        seen.append(prefix)
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+        return real(prefix, *a, **k)
+
+    out = tmp_path / "b.h5"
+    monkeypatch.setattr(render_mod, "profiles_from_files", interrupt_third)
+    res = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert res.exit_code == 130 and "2 finished frames are kept" in res.output, res.output
+    assert not out.exists() and len(list((tmp_path / "b.h5.parts").glob("*.npz"))) == 2
+    monkeypatch.setattr(render_mod, "profiles_from_files", real)
+
+    other = CliRunner().invoke(app, [*args[:-1], "5", "--out", str(out)])
+    assert other.exit_code == 2 and "other arguments" in other.output and not out.exists()
+    res = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert res.exit_code == 0 and "2 of them from an earlier run" in res.output, res.output
+    assert not (tmp_path / "b.h5.parts").exists()
+    a, b = load_dataset(whole), load_dataset(out)
+    for key in ("profiles", "ideal", "features", "pose"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+    np.testing.assert_array_equal(a.meta["pose_index"], b.meta["pose_index"])

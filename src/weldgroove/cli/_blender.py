@@ -65,7 +65,9 @@ def render(
 
     Per pose: a photoreal image, an ideal image and a position EXR, turned into a 640-point
     profile by the OpenCV stripe extraction. Scenes and poses are those of 'weldgroove simulate'
-    with the same distribution, config and seed. Needs the 'blender' extra (docs/blender.md).
+    with the same distribution, config and seed. Finished frames wait in OUT.parts/ until the
+    file is written: after an interrupt, the same command resumes. Needs the 'blender' extra
+    (docs/blender.md).
 
     Example: weldgroove render --n 200 --out data/blender-test.h5 --samples 16 --workers 2 --seed 1
     """
@@ -124,6 +126,7 @@ def render(
                 typer.echo(f"warning: {name} failed and is left out: {fr.error}", err=True)
             bar.update(task, advance=1, failed=failed)
 
+        parts = out.with_name(out.name + ".parts")
         try:
             with bar:
                 task = bar.add_task("render", total=n, failed=0)
@@ -138,14 +141,27 @@ def render(
                     keep_images=keep_images,
                     on_frame=tick,
                     scan=scan,
+                    overwrite_parts=overwrite,
+                    on_resume=lambda k: bar.update(task, advance=k),
                 )
+        except KeyboardInterrupt:
+            kept = len(list(parts.glob("s*_p*.npz"))) if parts.exists() else 0
+            typer.echo(
+                f"interrupted: nothing written to {out}; {kept} finished frames are kept in "
+                f"{parts}, and the same command resumes from them",
+                err=True,
+            )
+            raise SystemExit(130) from None
         except BlenderUnavailableError as exc:
             raise UserError(str(exc)) from None
         except ValueError as exc:  # a scan plan that cannot be made (a sector of no width)
             raise UserError(str(exc)) from None
         except RuntimeError as exc:  # every frame failed: nothing to write
             raise UserError(f"{exc}; nothing written (each frame's reason is above)") from None
-        typer.echo(f"wrote {res['written']} profiles to {out} ({res['failed']} frames failed)")
+        again = f", {res['resumed']} of them from an earlier run" if res["resumed"] else ""
+        typer.echo(
+            f"wrote {res['written']} profiles to {out} ({res['failed']} frames failed{again})"
+        )
 
 
 def register(app: typer.Typer) -> None:

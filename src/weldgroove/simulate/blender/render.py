@@ -30,7 +30,7 @@ over its middle, with the simulator's default pose jitter.
 from __future__ import annotations
 
 import shutil
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Container, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -295,6 +295,7 @@ def render_plans(
     stripe: StripeParams | None = None,
     nice: int = 0,
     on_result: Callable[[FrameResult], None] | None = None,
+    skip: Container[tuple[int, int]] = (),
 ) -> Iterator[RenderedFrame]:
     """Render every pose of every plan and extract its profiles, in completion order.
 
@@ -314,6 +315,8 @@ def render_plans(
         Niceness increment of the workers.
     on_result : callable, optional
         Called with each worker result (progress reporting).
+    skip : container of (int, int)
+        ``(plan.index, pose index)`` of frames not to render (done by an earlier run).
 
     Yields
     ------
@@ -327,6 +330,9 @@ def render_plans(
     frames: list[Frame] = []
     by_index: dict[int, tuple[ScenePlan, int, np.ndarray]] = {}
     for plan in plans:
+        todo = [j for j in range(len(plan.poses)) if (plan.index, j) not in skip]
+        if not todo:
+            continue
         scene = build_plan_scene(plan)
         look = sample_look_for_materials(
             scene.surface_names, scene.materials, np.random.default_rng(plan.seed), seed=plan.seed
@@ -336,7 +342,8 @@ def render_plans(
         )
         path = str(job.save(workdir / f"scene_{plan.index:05d}.npz"))
         gts = ground_truth(scene, plan.poses)
-        for j, T in enumerate(plan.poses):
+        for j in todo:
+            T = plan.poses[j]
             k = len(frames)
             frames.append(
                 Frame(
@@ -390,8 +397,14 @@ def write_dataset(
     keep_images: str | Path | None = None,
     on_frame: Callable[[RenderedFrame], None] | None = None,
     scan: str | None = None,
+    overwrite_parts: bool = False,
+    on_resume: Callable[[int], None] | None = None,
 ) -> dict[str, int]:
     """Render ``n`` poses and write them as a dataset file (schema v1, backend ``blender``).
+
+    Each finished frame is kept in ``PATH.parts/`` until the file is written, so a run that is
+    interrupted or crashes resumes where it stopped when started again with the same arguments
+    (the worker threads may differ); the folder is removed once the file is complete.
 
     Parameters
     ----------
@@ -415,11 +428,16 @@ def write_dataset(
         Called with every finished frame (progress).
     scan : {None, "full", "sector"}
         Random scenes, or a scan plan of one whole joint (as ``weldgroove simulate --scan``).
+    overwrite_parts : bool
+        Discard a ``PATH.parts/`` folder of a render with other arguments (else it is an error).
+    on_resume : callable, optional
+        Called once with the number of frames an earlier run finished (before rendering).
 
     Returns
     -------
     dict
-        ``{"written": …, "failed": …}``. Failed frames are left out of the file.
+        ``{"written": …, "failed": …, "resumed": …}``. Failed frames are left out of the file
+        (and rendered again by a resumed run); ``resumed``: frames an earlier run had finished.
 
     Notes
     -----
@@ -452,49 +470,121 @@ def write_dataset(
         "stripe": {k: getattr(StripeParams(), k) for k in StripeParams.__dataclass_fields__},
         "version": __version__,
     }
-    done: list[RenderedFrame] = []
+    parts = _Parts(Path(path), file_config, overwrite_parts)
+    resumed = len(parts.done)
+    if on_resume is not None:
+        on_resume(resumed)
     failed = 0
     with tempfile.TemporaryDirectory(prefix="weldgroove-render-") as tmp:
         work = Path(keep_images) if keep_images is not None else Path(tmp)
-        for fr in render_plans(plans, spec, settings, workers, work, keep_images is not None):
+        for fr in render_plans(
+            plans, spec, settings, workers, work, keep_images is not None, skip=parts.done
+        ):
             if fr.profiles is None:
                 failed += 1
             else:
-                done.append(fr)
+                parts.save(fr)
             if on_frame is not None:
                 on_frame(fr)
+    done = [(plan, j, parts.load(plan.index, j)) for plan in plans for j in range(len(plan.poses))]
+    done = [(plan, j, d) for plan, j, d in done if d is not None]
     if not done:
         raise RuntimeError(f"all {n} frames failed to render")
-    done.sort(key=lambda f: (f.plan.index, f.pose_index))
-    raw = np.stack(
-        [f.profiles.profile if points == "exr" else f.profiles.profile_tri for f in done]
-    )
-    ideal = np.stack([f.profiles.ideal for f in done])
+    raw = np.stack([d["profile" if points == "exr" else "profile_tri"] for _, _, d in done])
+    ideal = np.stack([d["ideal"] for _, _, d in done])
     labels = np.stack([derivative_corners(p, "tjoint") for p in ideal])
     meta: dict[str, np.ndarray] = {}
-    for key in done[0].plan.meta:
-        meta[key] = np.array([f.plan.meta[key][f.pose_index] for f in done])
+    for key in done[0][0].meta:
+        meta[key] = np.array([plan.meta[key][j] for plan, j, _ in done])
     meta["joint_id"] = np.array(
-        [f.plan.index if f.plan.joint_id is None else f.plan.joint_id for f in done], np.int64
+        [plan.index if plan.joint_id is None else plan.joint_id for plan, _, _ in done], np.int64
     )
-    meta["scene"] = np.array([f.plan.index for f in done], np.int64)
-    meta["pose_index"] = np.array([f.pose_index for f in done], np.int64)
+    meta["scene"] = np.array([plan.index for plan, _, _ in done], np.int64)
+    meta["pose_index"] = np.array([j for _, j, _ in done], np.int64)
     meta["seed"] = np.full(len(done), seed, np.int64)
     meta["backend"] = np.array(["blender"] * len(done))
-    meta["saturated"] = np.array([f.profiles.saturated for f in done], np.float32)
+    meta["saturated"] = np.array([float(d["saturated"]) for _, _, d in done], np.float32)
     # The renderer cannot tell a mirror ghost from a bounce or a spike: every valid point farther
     # than GHOST_MM from the ideal image's profile counts (calibrate.frame_stats's threshold).
     off = np.linalg.norm(raw - ideal, axis=2)
     meta["n_ghost"] = np.sum(np.isfinite(off) & (off > GHOST_MM), axis=1).astype(np.int64)
     for key in ("R", "r", "theta", "t_b"):
-        meta[key] = np.array([getattr(f.plan.joint, key) for f in done], float)
+        meta[key] = np.array([getattr(plan.joint, key) for plan, _, _ in done], float)
     with DatasetWriter(path, "tjoint", groove.point_names, spec, file_config) as w:
         w.append(
             profiles=raw,
             ideal=ideal,
-            features=np.stack([f.ground_truth for f in done]),
+            features=np.stack([d["ground_truth"] for _, _, d in done]),
             features_derivative=labels,
-            pose=np.stack([f.plan.poses[f.pose_index] for f in done]),
+            pose=np.stack([plan.poses[j] for plan, j, _ in done]),
             meta=meta,
         )
-    return {"written": len(done), "failed": failed}
+    parts.remove()
+    return {"written": len(done), "failed": failed, "resumed": resumed}
+
+
+class _Parts:
+    """The finished frames of a render in progress, one ``.npz`` each in ``PATH.parts/``, with a
+    manifest naming the arguments they were made with (all but the worker threads)."""
+
+    def __init__(self, path: Path, file_config: dict, overwrite: bool) -> None:
+        import hashlib
+        import json
+
+        self.dir = path.with_name(path.name + ".parts")
+        args = {**file_config, "render": {**file_config["render"], "threads": None}}
+        key = hashlib.sha256(json.dumps(args, sort_keys=True, default=str).encode()).hexdigest()
+        manifest = self.dir / "manifest.json"
+        if self.dir.exists():
+            try:
+                have = json.loads(manifest.read_text())["fingerprint"]
+            except (OSError, ValueError, KeyError):
+                have = None
+            if have != key:
+                if not overwrite:
+                    raise ValueError(
+                        f"{self.dir} holds frames of a render with other arguments; run that "
+                        "command again to finish it, or pass --overwrite to discard them"
+                    )
+                shutil.rmtree(self.dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        tmp = manifest.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"fingerprint": key}))
+        tmp.replace(manifest)
+        self.done: set[tuple[int, int]] = set()
+        for f in self.dir.glob("s*_p*.npz"):
+            if f.name.endswith(".tmp.npz"):  # a save cut short
+                f.unlink(missing_ok=True)
+                continue
+            i, j = f.stem[1:].split("_p")
+            self.done.add((int(i), int(j)))
+
+    def _file(self, i: int, j: int) -> Path:
+        return self.dir / f"s{i:05d}_p{j:02d}.npz"
+
+    def save(self, fr: RenderedFrame) -> None:
+        """Keep one finished frame (written whole, then renamed)."""
+        pr = fr.profiles
+        assert pr is not None
+        f = self._file(fr.plan.index, fr.pose_index)
+        tmp = f.with_name(f.stem + ".tmp.npz")
+        np.savez(
+            tmp,
+            profile=pr.profile,
+            profile_tri=pr.profile_tri,
+            ideal=pr.ideal,
+            saturated=pr.saturated,
+            ground_truth=fr.ground_truth,
+        )
+        tmp.replace(f)
+        self.done.add((fr.plan.index, fr.pose_index))
+
+    def load(self, i: int, j: int) -> dict[str, np.ndarray] | None:
+        f = self._file(i, j)
+        if (i, j) not in self.done or not f.exists():
+            return None
+        with np.load(f) as d:
+            return {k: d[k] for k in d.files}
+
+    def remove(self) -> None:
+        shutil.rmtree(self.dir, ignore_errors=True)
