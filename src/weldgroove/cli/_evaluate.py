@@ -293,7 +293,8 @@ def seam(
                 "to the scan of one joint (weldgroove simulate --scan full|sector)"
             )
         phi = np.radians(np.asarray(ds.meta.get("phi_deg", []), float))
-        steps = np.diff(np.unwrap(phi[np.isfinite(phi)]))
+        phi = np.unwrap(phi[np.isfinite(phi)])  # the scan's φ, radians, its known values
+        steps = np.diff(phi)
         steps = steps[steps != 0]
         back = min(np.mean(steps > 0), np.mean(steps < 0)) if steps.size >= 8 else 0.0
         if back > 0.05:
@@ -324,8 +325,6 @@ def seam(
         if closed is None:
             # The span of the scan's φ plus one step (a full scan of n profiles covers
             # 360° · (n − 1) / n of φ) reaches 350°.
-            phi = np.radians(np.asarray(ds.meta.get("phi_deg", []), float))
-            phi = np.unwrap(phi[np.isfinite(phi)])
             span = np.ptp(phi) + np.median(np.abs(np.diff(phi))) if phi.size > 1 else 0.0
             closed = bool(span >= np.radians(350))
         results = _run_methods(ds.profiles, [method], net, ds.groove_type, 0)[method]
