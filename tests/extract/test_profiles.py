@@ -249,6 +249,10 @@ def test_conventions_and_writers(tmp_path):
     rows = [json.loads(ln) for ln in out.read_text().splitlines()]
     assert rows[0]["p5_z"] == 9.0 and rows[0]["n_noise"] == 2
     assert rows[1]["p1_x"] is None and rows[1]["status"] == "too_few_points"
+    # .json is one strict JSON document (an array of the same objects), not JSON lines
+    out = write_features(tmp_path / "f.json", [good, bad], ["a", "b"])
+    doc = json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON {c}"))
+    assert doc == rows
 
 
 def test_metric_functions():

@@ -26,6 +26,7 @@ class OutputFormat(str, Enum):
     auto = "auto"
     csv = "csv"
     jsonl = "jsonl"
+    json = "json"
 
 
 class Units(str, Enum):
@@ -165,7 +166,11 @@ def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
 
 def extract(
     input: Path = typer.Argument(..., help="Profile file: CSV (long or wide), .npy or .h5."),
-    out: Path = typer.Option(..., "--out", help="Feature file to write (CSV or JSON lines)."),
+    out: Path = typer.Option(
+        ...,
+        "--out",
+        help="Feature file to write: CSV, JSON lines (.jsonl) or a JSON array (.json).",
+    ),
     model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or NAME.onnx path."),
     method: Method = typer.Option(Method.cnn, "--method", help="Extraction method."),
     plot: Path | None = typer.Option(None, "--plot", help="Directory for per-profile plots."),

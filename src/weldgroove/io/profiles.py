@@ -443,9 +443,10 @@ def write_features(
         One per profile.
     names : iterable of str, optional
         Profile ids (default 0, 1, …).
-    fmt : {"auto", "csv", "jsonl"}
-        ``"auto"``: ``.jsonl``/``.json`` suffix → JSON lines, otherwise CSV. NaN is an empty
-        CSV cell and ``null`` in JSON.
+    fmt : {"auto", "csv", "jsonl", "json"}
+        ``"auto"``: ``.jsonl``/``.ndjson`` suffix → JSON lines (one object a profile), ``.json``
+        → one JSON array of those objects, otherwise CSV. NaN is an empty CSV cell and ``null``
+        in JSON.
 
     Returns
     -------
@@ -454,9 +455,10 @@ def write_features(
     """
     path = Path(path)
     if fmt == "auto":
-        fmt = "jsonl" if path.suffix.lower() in (".jsonl", ".json", ".ndjson") else "csv"
-    if fmt not in ("csv", "jsonl"):
-        raise ValueError(f"feature format must be 'csv' or 'jsonl', got {fmt!r}")
+        suffix = path.suffix.lower()
+        fmt = "json" if suffix == ".json" else "jsonl" if suffix in (".jsonl", ".ndjson") else "csv"
+    if fmt not in ("csv", "jsonl", "json"):
+        raise ValueError(f"feature format must be 'csv', 'jsonl' or 'json', got {fmt!r}")
     results = list(results)
     names = [str(i) for i in range(len(results))] if names is None else [str(n) for n in names]
     if len(names) != len(results):
@@ -490,6 +492,13 @@ def _write_rows(
                     for c in cols
                 )
         else:
-            for name, r in zip(names, results, strict=True):
-                row = {"profile": name, **r.as_row(), "message": r.message}
-                fh.write(json.dumps({c: _json_value(row[c]) for c in cols}) + "\n")
+            rows = (
+                {c: _json_value(row[c]) for c in cols}
+                for name, r in zip(names, results, strict=True)
+                for row in [{"profile": name, **r.as_row(), "message": r.message}]
+            )
+            if fmt == "jsonl":
+                fh.writelines(json.dumps(row) + "\n" for row in rows)
+            else:
+                json.dump(list(rows), fh, indent=1)
+                fh.write("\n")
