@@ -34,8 +34,9 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
+from ._validate import check_number
 from .grooves import GrooveType, get_groove
 
 __all__ = [
@@ -187,19 +188,14 @@ class CorrectionParams:
     outer_reach_mm: float = 15.0
 
     def __post_init__(self) -> None:
-        if self.max_iter < 1:
-            raise ValueError(f"CorrectionParams.max_iter must be >= 1, got {self.max_iter}")
-        if self.min_segment_points < 3:
-            raise ValueError(
-                f"CorrectionParams.min_segment_points must be >= 3, got {self.min_segment_points}"
-            )
+        own = "CorrectionParams"
+        check_number(own, "max_iter", self.max_iter, ge=1, le=1000, integer=True)
+        check_number(own, "min_segment_points", self.min_segment_points, ge=3, integer=True)
+        check_number(
+            own, "outer_max_points", self.outer_max_points, ge=self.min_segment_points, integer=True
+        )
         if self.curve not in ("auto", "line"):
             raise ValueError(f"CorrectionParams.curve must be 'auto' or 'line', got {self.curve!r}")
-        if not (self.outer_slope >= 0 and self.outer_reach_mm >= 0):
-            raise ValueError(
-                "CorrectionParams.outer_slope and outer_reach_mm must be >= 0, got "
-                f"{self.outer_slope}, {self.outer_reach_mm}"
-            )
         for name in (
             "tol_mm",
             "guard_mm",
@@ -207,19 +203,33 @@ class CorrectionParams:
             "outer_span_mm",
             "trim_k",
             "noise_mm",
+            "noise_k",
             "max_shift_mm",
             "snap_mm",
             "min_radius_mm",
+            "guard_k",
         ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"CorrectionParams.{name} must be finite and > 0, got {v}")
-        if not (0 < self.guard_frac < 0.5):
-            raise ValueError(
-                f"CorrectionParams.guard_frac must be in (0, 0.5), got {self.guard_frac}"
-            )
-        if not (0 <= self.min_sin < 1):
-            raise ValueError(f"CorrectionParams.min_sin must be in [0, 1), got {self.min_sin}")
+            check_number(own, name, getattr(self, name), gt=0)
+        for name in (
+            "trim_floor_mm",
+            "curve_f",
+            "curve_min_rms_mm",
+            "coverage_gap_mm",
+            "guard_min_mm",
+            "guard_floor_mm",
+            "apex_mm",
+            "open_root_mm",
+            "outer_slope",
+            "outer_reach_mm",
+        ):
+            check_number(own, name, getattr(self, name), ge=0)
+        check_number(own, "max_radius_mm", self.max_radius_mm, gt=self.min_radius_mm)
+        check_number(own, "guard_max_mm", self.guard_max_mm, ge=self.guard_min_mm)
+        check_number(own, "guard_frac", self.guard_frac, gt=0, lt=0.5)
+        check_number(own, "min_sin", self.min_sin, ge=0, lt=1)
+        # A step no larger than the convergence tolerance "converges" where it started.
+        check_number(own, "step_mm", self.step_mm, gt=self.tol_mm)
+        check_number(own, "behind_mm", self.behind_mm, gt=0, inf_ok=True)
         # The kernel's parameter vector, built once per (frozen) instance: not a field, so
         # equality, hashing and dataclasses.replace() are unaffected.
         arr = self._build_array()

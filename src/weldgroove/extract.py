@@ -41,8 +41,9 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
+from ._validate import check_number
 from .correct import (
     CorrectionParams,
     CorrectionResult,
@@ -216,10 +217,13 @@ class ExtractorParams:
     spike_mm: float = 150.0
 
     def __post_init__(self) -> None:
-        if self.min_valid_points < 3:
+        own = "ExtractorParams"
+        if not isinstance(self.correction, CorrectionParams):
             raise ValueError(
-                f"ExtractorParams.min_valid_points must be >= 3, got {self.min_valid_points}"
+                f"ExtractorParams.correction must be a CorrectionParams, got "
+                f"{type(self.correction).__name__}"
             )
+        check_number(own, "min_valid_points", self.min_valid_points, ge=3, integer=True)
         for name in (
             "max_abs_mm",
             "flat_tol_mm",
@@ -230,14 +234,17 @@ class ExtractorParams:
             "max_edge_lever_mm",
             "max_ok_shift_mm",
             "agree_mm",
+            "max_extrapolated_shift_mm",
+            "max_last_move_mm",
+            "max_bead_sagitta_mm",
+            "max_bead_concavity_mm",
         ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"ExtractorParams.{name} must be finite and > 0, got {v}")
-        if not self.spike_mm > 0:
-            raise ValueError(
-                f"ExtractorParams.spike_mm must be > 0 (inf: off), got {self.spike_mm}"
-            )
+            check_number(own, name, getattr(self, name), gt=0)
+        check_number(own, "min_depth_mm", self.min_depth_mm, ge=0)
+        check_number(own, "retry_shift_mm", self.retry_shift_mm, ge=0)
+        check_number(own, "spike_mm", self.spike_mm, gt=0, inf_ok=True)
+        for name in ("min_corner_sin", "min_heel_sin"):
+            check_number(own, name, getattr(self, name), ge=0, lt=1)
         for name in (
             "flat_share",
             "min_side_coverage",
@@ -245,9 +252,7 @@ class ExtractorParams:
             "min_side_extent",
             "max_noise_share",
         ):
-            v = getattr(self, name)
-            if not (0 <= v <= 1):
-                raise ValueError(f"ExtractorParams.{name} must be in [0, 1], got {v}")
+            check_number(own, name, getattr(self, name), ge=0, le=1)
 
 
 def prepare_profile(
@@ -304,30 +309,61 @@ def _prepare(
     return p, n_rows, int(n_valid), bool(flipped), ""
 
 
+_PREPARE_WARM = False
+
+
+def _units_hint(p: np.ndarray) -> str:
+    """A note for a profile too small to be a scan in mm (a profile in metres), or ''."""
+    v = p[np.isfinite(p[:, 0])]
+    if len(v) < 2:
+        return ""
+    span = float(max(np.ptp(v[:, 0]), np.ptp(v[:, 1])))
+    if span >= 2.0:
+        return ""
+    return f" (the points span only {span:.3g} mm: coordinates in metres? the extractor takes mm)"
+
+
+def _warm_prepare() -> None:
+    """Compile (or load) the preparation kernels now, not on the first profile (7 ms warm)."""
+    global _PREPARE_WARM
+    if _PREPARE_WARM:
+        return
+    x = np.linspace(-40.0, 40.0, 64)
+    p, _, _, _, _ = _prepare(np.c_[x, 250.0 + np.abs(x)], False, 1.0e4)
+    if p is not None:
+        _despike(p, 150.0, 3, np.zeros(len(p), np.bool_))
+    _PREPARE_WARM = True
+
+
 @njit(cache=True, nogil=True)
 def _sanitise(src, max_abs, mirror):
     """Copy (M, 2) to float64 with invalid rows NaN (non-finite or beyond ±max_abs), x negated
-    when ``mirror``, rows in increasing x (the first valid point left of the last one); returns
-    the copy, its valid points and whether its rows run opposite to the input's."""
+    when ``mirror``, rows in increasing x (x falls from one valid point to the next more often
+    than it rises: one stray point at either end cannot turn the profile round); returns the
+    copy, its valid points and whether its rows run opposite to the input's."""
     m = src.shape[0]
     p = np.empty((m, 2))
     n_valid = 0
-    first = -1
-    last = -1
+    prev = np.nan
+    rises = 0
+    falls = 0
     for i in range(m):
         a = src[i, 0]
         b = src[i, 1]
         if abs(a) <= max_abs and abs(b) <= max_abs:  # False for NaN and ±Inf
-            p[i, 0] = -a if mirror else a
+            xa = -a if mirror else a
+            p[i, 0] = xa
             p[i, 1] = b
             n_valid += 1
-            if first < 0:
-                first = i
-            last = i
+            if xa > prev:
+                rises += 1
+            elif xa < prev:
+                falls += 1
+            prev = xa
         else:
             p[i, 0] = np.nan
             p[i, 1] = np.nan
-    flipped = first >= 0 and p[last, 0] < p[first, 0]
+    flipped = falls > rises
     if flipped:
         for i in range(m // 2):
             for c in range(2):
@@ -648,17 +684,28 @@ class FeatureExtractor:
         # The network's input has this many bins; a profile with fewer points cannot be encoded.
         self._min_columns = int(getattr(getattr(model, "encoding", None), "length", 0) or 0)
         warmup()
+        _warm_prepare()
 
     @classmethod
-    def pretrained(cls, name: str = "tjoint-v1", **kwargs: Any) -> FeatureExtractor:
+    def pretrained(
+        cls, name: str = "tjoint-v1", threads: int = 1, **kwargs: Any
+    ) -> FeatureExtractor:
         """An extractor around a shipped model (or a path to ``NAME.onnx``), checked on load.
 
-        ``kwargs`` go to the constructor (``method``, ``mirror``, ``params``). Raises
-        :class:`weldgroove.model.runtime.ModelError` for a missing or corrupted model.
+        ``threads``: onnxruntime's intra-op threads (1, the fastest at batch 1; more help large
+        batches). ``kwargs`` go to the constructor (``method``, ``mirror``, ``params``). Raises
+        :class:`weldgroove.model.runtime.ModelError` for a missing or corrupted model, or one
+        whose card does not fit its groove type (``groove_type``, point names).
         """
-        from .model.runtime import OnnxGrooveModel
+        from .model.runtime import ModelError, OnnxGrooveModel
 
-        return cls(model=OnnxGrooveModel.load(name), **kwargs)
+        model = OnnxGrooveModel.load(name, intra_op_threads=threads)
+        try:
+            return cls(model=model, **kwargs)
+        except ValueError as exc:
+            if "does not match" not in str(exc):
+                raise
+            raise ModelError(f"{name}: {exc}") from None
 
     def __repr__(self) -> str:
         return (
@@ -680,13 +727,7 @@ class FeatureExtractor:
         spikes = np.zeros(m, np.bool_)
         n_valid -= _despike(p, prm.spike_mm, 3, spikes)
         if n_valid < prm.min_valid_points:
-            return self._fail(
-                Status.TOO_FEW_POINTS,
-                k,
-                m,
-                f"{n_valid} valid points, need {prm.min_valid_points}",
-                t0,
-            )
+            return self._fail(Status.TOO_FEW_POINTS, k, m, self._few_message(profile, n_valid), t0)
         t1 = time.perf_counter()
         initial = np.asarray(self.model.predict(p[None]), dtype=np.float64)
         t2 = time.perf_counter()
@@ -745,11 +786,7 @@ class FeatureExtractor:
             n_valid -= _despike(p, prm.spike_mm, 3, spikes)
             if n_valid < prm.min_valid_points:
                 out[i] = self._fail(
-                    Status.TOO_FEW_POINTS,
-                    k,
-                    m,
-                    f"{n_valid} valid points, need {prm.min_valid_points}",
-                    t0,
+                    Status.TOO_FEW_POINTS, k, m, self._few_message(raw, n_valid), t0
                 )
                 continue
             ready.setdefault(len(p), []).append(
@@ -781,7 +818,13 @@ class FeatureExtractor:
     def _fail(self, status: Status, k: int, m: int, msg: str, t0: float) -> GrooveFeatures:
         ms = (time.perf_counter() - t0) * 1e3
         return failed(
-            status, self.groove.name, k, m, self.method, msg, {"prepare": ms, "total": ms}
+            status,
+            self.groove.name,
+            k,
+            m,
+            self.method,
+            msg,
+            {"prepare": ms, "cnn": 0.0, "correct": 0.0, "total": ms},
         )
 
     def _flat(self, p: np.ndarray) -> str:
@@ -791,9 +834,21 @@ class FeatureExtractor:
         if share >= prm.flat_share:
             return (
                 f"{share:.0%} of the points lie within {prm.flat_tol_mm} mm of one line or "
-                "circle: no groove in view"
+                "circle: no groove in view" + _units_hint(p)
             )
         return ""
+
+    def _few_message(self, raw: Any, n_valid: int) -> str:
+        msg = f"{n_valid} valid points, need {self.params.min_valid_points}"
+        lim = self.params.max_abs_mm
+        with np.errstate(invalid="ignore"):
+            a = np.abs(np.asarray(raw, dtype=np.float64))
+            far = int(np.count_nonzero(np.isfinite(a).all(axis=1) & (a > lim).any(axis=1)))
+        if far > n_valid:
+            msg += (
+                f"; {far} points lie beyond ±{lim:g} mm (coordinates in µm? the extractor takes mm)"
+            )
+        return msg
 
     def _finish(
         self,
@@ -895,7 +950,7 @@ def make_extractor(
     groove_type : str
         For the baselines (the CNN methods take it from the model).
     mirror : bool
-        For the CNN methods: scanner mounted the other way round.
+        Scanner mounted the other way round (every method).
     seed : int
         RANSAC hypothesis seed.
 
@@ -914,10 +969,13 @@ def make_extractor(
         from .baselines import RansacExtractor
 
         return RansacExtractor(
-            groove_type=groove_type, seed=seed, conventional=method == "ransac-conventional"
+            groove_type=groove_type,
+            seed=seed,
+            conventional=method == "ransac-conventional",
+            mirror=mirror,
         )
     if method == "derivative":
         from .baselines import DerivativeExtractor
 
-        return DerivativeExtractor(groove_type=groove_type)
+        return DerivativeExtractor(groove_type=groove_type, mirror=mirror)
     raise ValueError(f"unknown method {method!r}; known methods: {', '.join(METHODS)}")

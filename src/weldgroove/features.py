@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -75,14 +76,46 @@ class GrooveFeatures:
         return self.status is Status.OK
 
     def as_row(self) -> dict[str, object]:
-        """Flat mapping for the CSV / JSON-lines output of ``weldgroove extract``."""
+        """Flat mapping for the CSV / JSON output of ``weldgroove extract`` (floats may be NaN:
+        the writers turn them into empty cells or ``null``; :meth:`to_dict` for JSON)."""
         row: dict[str, object] = {"status": self.status.value}
         for k, (x, z) in enumerate(np.asarray(self.points, dtype=float), start=1):
             row[f"p{k}_x"] = float(x)
             row[f"p{k}_z"] = float(z)
         row["rms_mm"] = float(self.rms_mm)
         row["n_noise"] = self.n_noise
+        row["message"] = self.message
         return row
+
+    def to_dict(self) -> dict[str, object]:
+        """Everything in plain Python values, ready for ``json.dumps`` (strict JSON: NaN → None).
+
+        ``points`` and ``initial`` as lists of [x, z] (mm), ``noise`` as the indices of the
+        noise points (``noise_mask`` is True there), ``n_points`` the profile's length.
+        """
+
+        def num(v: float) -> float | None:
+            v = float(v)
+            return v if math.isfinite(v) else None
+
+        def pts(a: np.ndarray | None) -> list[list[float | None]] | None:
+            if a is None:
+                return None
+            return [[num(x), num(z)] for x, z in np.asarray(a, dtype=float)]
+
+        return {
+            "status": self.status.value,
+            "message": self.message,
+            "groove_type": self.groove_type,
+            "method": self.method,
+            "points": pts(self.points),
+            "initial": pts(self.initial),
+            "rms_mm": num(self.rms_mm),
+            "segment_rms": {k: num(v) for k, v in self.segment_rms.items()},
+            "n_points": int(np.asarray(self.noise_mask).shape[0]),
+            "noise": np.flatnonzero(self.noise_mask).tolist(),
+            "timings_ms": {k: num(v) for k, v in self.timings_ms.items()},
+        }
 
 
 def failed(

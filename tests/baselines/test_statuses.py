@@ -186,3 +186,11 @@ def test_mirror_option():
     d = DerivativeExtractor("tjoint", mirror=True)(g.scan()[::-1] * flip)
     assert np.linalg.norm(d.points - truth, axis=1).max() < 0.15
     assert RansacExtractor("tjoint", mirror=True)(None).status is Status.INVALID_INPUT
+    # The CLI builds its extractors with make_extractor, which must pass the flag on.
+    from weldgroove.extract import make_extractor
+
+    for method in ("ransac", "ransac-conventional", "derivative"):
+        fx = make_extractor(method, groove_type="tjoint", mirror=True)
+        assert fx.mirror, method
+    res = make_extractor("ransac", groove_type="tjoint", mirror=True)(prof)
+    np.testing.assert_allclose(res.points, r.features.points)

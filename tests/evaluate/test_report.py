@@ -58,6 +58,10 @@ def test_report_files_and_keys(tiny_scan, tmp_path):
         assert set(m["points"]) == {"P1", "P2", "P3", "P4", "P5"}
         assert sum(m["status_counts"].values()) == 24
         assert m["wrong_ok_rate"] == 0.0  # measured: neither baseline says ok on a wrong answer
+    # median_ms is the median whole time per profile ("total" already holds the parts).
+    for name, v in res.items():
+        total = np.median([r.timings_ms["total"] for r in v])
+        assert on_disk["methods"][name]["median_ms"] == pytest.approx(total)
         assert len(m["sections"]) == 6  # a full scan covers every section
         assert sum(s["n_profiles"] for s in m["sections"]) == 24
         assert all({"mean_mm", "std_mm"} <= set(s["inner"]) for s in m["sections"])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -297,3 +299,35 @@ def test_extent_measures_how_much_of_a_side_is_fitted(make_tjoint):
     p[(t > 0.3) & (t < 1.0) & (d < 0.5)] = np.nan
     short = correct_corners(p, g.truth, "tjoint")
     assert short.extent["bevel"] < 0.3
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("step_mm", -1.0, r"step_mm must be finite and > 0.001"),  # divided by in the kernel
+        ("step_mm", 0.0, "step_mm"),  # no corner would move, yet the loop "converges"
+        ("step_mm", 5e-4, "step_mm"),  # below tol_mm: the same
+        ("outer_max_points", 0, "outer_max_points must be an integer >= 5"),  # a stride divisor
+        ("behind_mm", 0.0, "behind_mm"),
+        ("behind_mm", math.nan, "behind_mm"),
+        ("trim_floor_mm", math.nan, "trim_floor_mm"),
+        ("noise_k", -2.0, "noise_k"),
+        ("max_iter", 2.5, "max_iter must be an integer"),
+        ("max_radius_mm", 0.5, "max_radius_mm"),  # below min_radius_mm
+        ("guard_max_mm", 0.1, "guard_max_mm"),  # below guard_min_mm
+        ("min_sin", 1.0, "min_sin"),
+        ("curve_f", math.inf, "curve_f must be finite"),
+    ],
+)
+def test_bad_settings_are_refused_when_made(field, value, match):
+    """Every field is checked on construction, with a message naming it: a bad value used to be
+    accepted and then divide by zero inside the kernel at the first profile, or (step_mm = 0)
+    leave every corner where the network put it with status ok."""
+    with pytest.raises(ValueError, match=match):
+        CorrectionParams(**{field: value})
+
+
+def test_settings_at_their_limits_are_accepted():
+    p = CorrectionParams(behind_mm=math.inf, open_root_mm=0.0, apex_mm=0.0, curve_f=0.0)
+    assert p.behind_mm == math.inf
+    assert CorrectionParams(max_iter=np.int64(3)).max_iter == 3  # numpy integers are integers

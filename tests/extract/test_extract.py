@@ -233,6 +233,15 @@ def test_prepare_profile_sanitises():
     q, *_ = prepare_profile(p[::-1])
     assert q[0, 0] == 0.0 and np.isnan(q[1]).all()
     assert prepare_profile(np.zeros((4, 2), complex))[0] is None
+    # The column order follows the run of the points, not the first and last valid ones: one
+    # stray x at either end (+60 mm on the left) does not turn a rising profile round.
+    r = np.c_[np.linspace(-40.0, 40.0, 640), np.full(640, 250.0)]
+    r[:3] = np.nan
+    r[3, 0] = 60.0
+    q, *_ = prepare_profile(r)
+    np.testing.assert_array_equal(q[4:], r[4:])
+    q, *_ = prepare_profile(r[::-1])
+    np.testing.assert_array_equal(q[4:], r[4:])
 
 
 # --------------------------------------------------------------------------------------------
@@ -486,3 +495,35 @@ def test_a_far_extrapolated_p5_is_not_ok(groove):
         status, msg = judge(points=pts, initial=pts.copy(), corner_sin=sin)
         assert status is want, (sin5, msg)
     assert "P5 is extrapolated 60 mm" in msg and "lever 120 mm" in msg
+
+
+def test_results_as_strict_json_and_every_timing_key(groove, oracle):
+    """to_dict() is plain values and strict JSON (NaN -> null); the four timing keys are there
+    for every outcome, also for profiles refused before the network ran."""
+    import json
+
+    g, p = groove
+    fx = FeatureExtractor(model=oracle(1.0).add(p, g.truth))
+    good, bad = fx(p), fx(np.full((640, 2), np.nan))
+    assert bad.status is Status.TOO_FEW_POINTS
+    for res in (good, bad, fx(None)):
+        assert set(res.timings_ms) == {"prepare", "cnn", "correct", "total"}
+        d = json.loads(json.dumps(res.to_dict(), allow_nan=False))
+        assert d["status"] == res.status.value and d["message"] == res.message
+    d = good.to_dict()
+    np.testing.assert_allclose(np.array(d["points"], float), good.points)
+    assert d["n_points"] == 640 and d["noise"] == np.flatnonzero(good.noise_mask).tolist()
+    assert bad.to_dict()["points"] == [[None, None]] * 5 and bad.to_dict()["rms_mm"] is None
+    assert good.as_row()["message"] == good.message
+
+
+def test_a_profile_in_other_units_gets_a_status_that_says_so(groove, oracle):
+    """Metres (the profile spans 0.08 mm) and micrometres (every point beyond ±1e4 mm) are never
+    ok, and the message names the likely cause."""
+    g, p = groove
+    fx = FeatureExtractor(model=oracle(1.0).add(p * 1e-3, g.truth * 1e-3))
+    res = fx(p * 1e-3)
+    assert res.status is Status.NO_GROOVE and "metres?" in res.message
+    for res in (fx(p * 1e3), fx.batch([p * 1e3])[0]):
+        assert res.status is Status.TOO_FEW_POINTS and "µm?" in res.message
+    assert "metres" not in fx(np.c_[np.linspace(0, 1, 640), np.zeros(640)] * 100).message

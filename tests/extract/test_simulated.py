@@ -177,6 +177,11 @@ def test_pretrained_tjoint_v1_end_to_end(simulated):
     assert m["all"]["mean_mm"] < 0.5 * m_only["all"]["mean_mm"]
     assert m["ok_rate"] >= 0.5
     assert m["wrong_ok_rate"] == 0.0 and m_only["wrong_ok_rate"] == 0.0
+    # Two onnxruntime threads: the same network, so the same statuses and (to float32
+    # rounding of the network's output) the same points.
+    two = FeatureExtractor.pretrained("tjoint-v1", threads=2).batch(profiles[:10])
+    assert [r.status for r in two] == [r.status for r in res[:10]]
+    np.testing.assert_allclose([r.points for r in two], [r.points for r in res[:10]], atol=1e-4)
 
 
 @pytest.mark.parametrize(

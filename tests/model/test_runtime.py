@@ -10,6 +10,8 @@ import sys
 import numpy as np
 import pytest
 
+from weldgroove import FeatureExtractor
+
 torch = pytest.importorskip("torch")
 pytest.importorskip("onnxscript")
 
@@ -146,6 +148,14 @@ def test_mismatched_graph_is_refused_even_with_a_matching_hash(exported, tmp_pat
     card_path.write_text(json.dumps(card))
     with pytest.raises(ModelError, match="4 points, groove type 'vgroove' has 5"):
         OnnxGrooveModel.load(path)
+    card["point_names"] = ["P1", "P2", "P3", "P4", "P6"]
+    card_path.write_text(json.dumps(card))
+    with pytest.raises(ModelError, match=r"point names .* are not groove type 'vgroove'"):
+        OnnxGrooveModel.load(path)
+    with pytest.raises(ModelError, match="point names"):
+        FeatureExtractor.pretrained(str(path))
+    with pytest.raises(ValueError, match="intra_op_threads"):
+        OnnxGrooveModel.load("tjoint-v1", intra_op_threads=-1)
 
 
 def test_bad_or_missing_cards_are_refused(exported, tmp_path):

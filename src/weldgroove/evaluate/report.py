@@ -76,7 +76,8 @@ def run_methods(
 
 
 def _median_ms(results: Sequence[GrooveFeatures]) -> float:
-    t = [sum(r.timings_ms.values()) for r in results if r.timings_ms]
+    """Median of each profile's whole time (``timings_ms["total"]``, which includes the parts)."""
+    t = [r.timings_ms["total"] for r in results if "total" in r.timings_ms]
     return float(np.median(t)) if t else float("nan")
 
 

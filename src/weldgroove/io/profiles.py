@@ -484,7 +484,7 @@ def _write_rows(
             w = csv.writer(fh)
             w.writerow(cols)
             for name, r in zip(names, results, strict=True):
-                row = {"profile": name, **r.as_row(), "message": r.message}
+                row = {"profile": name, **r.as_row()}
                 w.writerow(
                     ""
                     if isinstance(row[c], float) and not math.isfinite(row[c])  # type: ignore[arg-type]
@@ -495,7 +495,7 @@ def _write_rows(
             rows = (
                 {c: _json_value(row[c]) for c in cols}
                 for name, r in zip(names, results, strict=True)
-                for row in [{"profile": name, **r.as_row(), "message": r.message}]
+                for row in [{"profile": name, **r.as_row()}]
             )
             if fmt == "jsonl":
                 fh.writelines(json.dumps(row) + "\n" for row in rows)

@@ -34,7 +34,8 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from numba import njit
+
+from .._jit import njit
 
 CHANNELS = ("x", "z", "valid")
 """Names of the input channels, in order."""

@@ -143,11 +143,23 @@ class OnnxGrooveModel:
                 f"{card_path}: {len(card.point_names)} points, groove type {groove.name!r} has "
                 f"{groove.num_points}"
             )
+        if tuple(card.point_names) != groove.point_names:
+            raise ModelError(
+                f"{card_path}: point names {tuple(card.point_names)} are not groove type "
+                f"{groove.name!r}'s {groove.point_names}"
+            )
         try:
             enc = EncodingConfig.from_dict(card.encoding)
         except (TypeError, ValueError) as exc:
             raise ModelError(f"{card_path}: bad encoding in the card ({exc})") from None
 
+        if isinstance(intra_op_threads, bool) or not (
+            isinstance(intra_op_threads, int) and intra_op_threads >= 0
+        ):
+            raise ValueError(
+                f"intra_op_threads must be an integer >= 0 (0: onnxruntime's default, one a "
+                f"core), got {intra_op_threads!r}"
+            )
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = intra_op_threads
         opts.inter_op_num_threads = 1
