@@ -10,9 +10,15 @@ Usage::
 Without ``--dataset`` it falls back to random known grooves
 (:func:`weldgroove.baselines.bench.synthetic_set`): exact profiles of piecewise-linear T-joint and
 V-groove sections, optionally with roughness (σ = 0.02 mm), one ghost run and six spikes.
-Timing is wall time per profile, one call at a time, single process, after three warm-up calls.
+Timing is wall time per profile, one call at a time, single process, after three warm-up calls
+(median, p95, p99, mean, max; the machine record names the CPU model).
 Accuracy is the Euclidean error per feature point against the ground truth (``features`` of the
-dataset); a profile fails when P2 or P4 is missing or off by more than 1 mm.
+dataset); a profile fails when P2 or P4 is missing or off by more than 1 mm. For the RANSAC
+methods the rows also carry the reference's §5 data fit (:func:`weldgroove.baselines.bench.data_fit`):
+per profile the RMS and the maximum distance of the points not removed as noise to the final
+template (the comparator: to its lines), as medians over the profiles with a fit, and the mean
+fraction of valid points removed as noise. With ``--model``, a model for another groove type than
+the profiles' is refused (one line, exit status 1).
 """
 
 from __future__ import annotations
@@ -20,13 +26,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 
 import numpy as np
 
 from weldgroove.baselines import DerivativeExtractor, RansacExtractor
 from weldgroove.baselines.bench import compare_methods, format_table, synthetic_set
+from weldgroove.evaluate.bench import machine_info
 
 BASELINES = ("ransac", "ransac-conventional", "derivative")
 
@@ -36,7 +42,12 @@ def _extractors(groove: str, seed: int, model: str | None) -> dict[str, object]:
     if model is not None:
         from weldgroove.extract import make_extractor
 
-        methods["cnn"] = make_extractor("cnn", model=model)
+        cnn = make_extractor("cnn", model=model)
+        if cnn.groove.name != groove:  # the check of `weldgroove evaluate` / `extract`
+            raise SystemExit(
+                f"error: a {groove} dataset, the model {model!r} is for {cnn.groove.name}"
+            )
+        methods["cnn"] = cnn
     methods["ransac"] = RansacExtractor(groove, seed=seed)
     methods["ransac-conventional"] = RansacExtractor(groove, seed=seed, conventional=True)
     methods["derivative"] = DerivativeExtractor(groove)
@@ -69,15 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
     args = ap.parse_args(argv)
 
-    report = {
-        "machine": {
-            "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "cpu_count": os.cpu_count(),
-        },
-        "sets": [],
-    }
+    report = {"machine": machine_info(numpy=np.__version__), "sets": []}
     table = []
     for label, groove, profiles, truth in _sets(args):
         methods = _extractors(groove, args.seed, args.model)
@@ -94,8 +97,11 @@ def main(argv: list[str] | None = None) -> int:
         m = report["machine"]
         print(format_table(table))
         print(
-            f"× ref: median time / the set's {table[0]['reference']} median. "
-            f"{m['processor']}, {m['cpu_count']} cores, Python {m['python']}, numpy {m['numpy']}"
+            f"× ref: median time / the set's {table[0]['reference']} median. fit rms / max: "
+            "medians over the fitted profiles of the data-fit RMS / max (mm, points not removed); "
+            "removed: mean fraction of valid points removed as noise.\n"
+            f"{m['processor']} ({m['machine']}), {m['cpu_count']} cores, Python {m['python']}, "
+            f"numpy {m['numpy']}"
         )
     return 0
 

@@ -68,7 +68,7 @@ def time_method(
     Returns
     -------
     timing : dict
-        ``median_ms``, ``p99_ms``, ``mean_ms``, ``max_ms``, ``n``.
+        ``median_ms``, ``p95_ms``, ``p99_ms``, ``mean_ms``, ``max_ms``, ``n``.
     results : list of GrooveFeatures
         One per profile, in order.
     """
@@ -83,12 +83,56 @@ def time_method(
         t[i] = (time.perf_counter() - t0) * 1e3
     timing = {
         "median_ms": float(np.median(t)) if n else float("nan"),
+        "p95_ms": float(np.percentile(t, 95)) if n else float("nan"),
         "p99_ms": float(np.percentile(t, 99)) if n else float("nan"),
         "mean_ms": float(np.mean(t)) if n else float("nan"),
         "max_ms": float(np.max(t)) if n else float("nan"),
         "n": n,
     }
     return timing, results
+
+
+def data_fit(results: Sequence[Any]) -> dict[str, float]:
+    """The reference's §5 data-fit figures over :class:`~weldgroove.baselines.ransac.RansacResult`
+    objects (``RansacExtractor.fit``): per profile with a fitted template, the RMS and the maximum
+    of d_j = min_i d_ji (the distance to the final template polyline) over the points not removed
+    as noise, and the fraction of valid points removed as noise.
+
+    Returns
+    -------
+    dict
+        ``fit_rms_mm`` and ``fit_max_mm`` (medians over the fitted profiles), ``fit_max_p95_mm``,
+        ``removed_frac`` (mean), ``fitted`` (the number of profiles with a template fit).
+    """
+    rms, dmax, removed = [], [], []
+    for r in results:
+        if not np.isfinite(r.fit_max_mm):
+            continue
+        rms.append(r.features.rms_mm)
+        dmax.append(r.fit_max_mm)
+        removed.append(int(r.features.noise_mask.sum()) / max(len(r.valid_index), 1))
+    nan = float("nan")
+    return {
+        "fit_rms_mm": float(np.median(rms)) if rms else nan,
+        "fit_max_mm": float(np.median(dmax)) if dmax else nan,
+        "fit_max_p95_mm": float(np.percentile(dmax, 95)) if dmax else nan,
+        "removed_frac": float(np.mean(removed)) if removed else nan,
+        "fitted": len(rms),
+    }
+
+
+class _Recorder:
+    """Calls ``extractor.fit`` and keeps the last ``keep`` full results (``__call__`` returns the
+    features, as the extractor's own ``__call__`` does, at the same cost)."""
+
+    def __init__(self, extractor: Any, keep: int) -> None:
+        self.extractor, self.keep, self.results = extractor, keep, []
+
+    def __call__(self, profile: np.ndarray) -> GrooveFeatures:
+        r = self.extractor.fit(profile)
+        self.results.append(r)
+        del self.results[: -self.keep]
+        return r.features
 
 
 def compare_methods(
@@ -112,14 +156,17 @@ def compare_methods(
     -------
     list of dict
         One row per method: ``method``, the :func:`time_method` timing and the :func:`accuracy`
-        summary, ``time_ratio`` (median time / the reference's).
+        summary, ``time_ratio`` (median time / the reference's); for the RANSAC methods (those
+        with a ``fit`` method returning a ``RansacResult``) also the :func:`data_fit` figures.
     """
     rows = []
     for name, ex in methods.items():
-        timing, res = time_method(ex, profiles, warmup)
+        rec = _Recorder(ex, len(profiles)) if _has_fit(ex) else None
+        timing, res = time_method(rec or ex, profiles, warmup)
         pred = np.stack([r.points for r in res])
         acc = accuracy(point_errors(pred, truth), [r.status for r in res])
-        rows.append({"method": name, **timing, **acc})
+        fit = data_fit(rec.results) if rec is not None else {}
+        rows.append({"method": name, **timing, **acc, **fit})
     ref = reference if reference is not None else rows[0]["method"] if rows else None
     ref_t = next((r["median_ms"] for r in rows if r["method"] == ref), float("nan"))
     for r in rows:
@@ -128,12 +175,19 @@ def compare_methods(
     return rows
 
 
+def _has_fit(ex: Any) -> bool:
+    from .ransac import RansacExtractor
+
+    return isinstance(ex, RansacExtractor)
+
+
 def format_table(rows: list[dict[str, Any]]) -> str:
     """One plain-text table of :func:`compare_methods` rows (with a leading ``set`` column when the
-    rows carry one)."""
+    rows carry one); a value a row lacks (the data fit of a method that is not RANSAC) is "—"."""
     cols = [
         ("method", "{:<20}", "method"),
         ("median_ms", "{:>10.2f}", "median ms"),
+        ("p95_ms", "{:>9.2f}", "p95 ms"),
         ("p99_ms", "{:>9.2f}", "p99 ms"),
         ("time_ratio", "{:>9.3f}", "× ref"),
         ("inner_mean_mm", "{:>13.3f}", "P2/P4 mean"),
@@ -144,6 +198,12 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         ("ok_rate", "{:>6.2f}", "ok"),
         ("ok_wrong", "{:>9.2f}", "ok&fail"),
     ]
+    if any("fit_rms_mm" in r for r in rows):
+        cols += [
+            ("fit_rms_mm", "{:>9.3f}", "fit rms"),
+            ("fit_max_mm", "{:>9.3f}", "fit max"),
+            ("removed_frac", "{:>9.3f}", "removed"),
+        ]
     if any("set" in r for r in rows):
         width = max(len(str(r.get("set", ""))) for r in rows) + 2
         cols.insert(0, ("set", f"{{:<{width}}}", "set"))
@@ -152,8 +212,14 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         for k, fmt, h in cols
     )
     lines = [head]
+
+    def cell(k: str, fmt: str, r: dict[str, Any]) -> str:
+        if k in r:
+            return fmt.format(r[k])
+        return f"{'—':>{len(fmt.format(0.0))}}"
+
     for r in rows:
-        lines.append("".join(fmt.format(r.get(k, "")) for k, fmt, _ in cols))
+        lines.append("".join(cell(k, fmt, r) for k, fmt, _ in cols))
     return "\n".join(lines)
 
 

@@ -249,10 +249,16 @@ class RansacResult:
         Column indices removed as noise, per type: ``"spike"`` (pre-filter), ``"ghost"`` (ghost
         segments), ``"outlier"`` (error elimination).
     root_case : str
-        ``"segment"`` (root found by RANSAC), ``"A"`` (short root), ``"B"`` (root from where the
-        profile leaves the sides), ``"absent"`` (V apex), or ``""`` when no template matched.
+        ``"segment"`` (root found by RANSAC), ``"A"`` (short root), ``"B"`` (fewer than
+        ``n_min_root`` points between the sides: a root line through those off both sides, or
+        with a single such point the walk's uncorrected corners), ``"absent"`` (V apex), or ``""``
+        when no template matched.
     iterations : int
         Error-elimination iterations run.
+    fit_max_mm : float
+        The largest d_j (distance to the final template polyline; the comparator: to its line)
+        over the points not removed as noise, mm; the reference's §5 data-fit maximum beside
+        ``features.rms_mm``. NaN without a template fit.
     """
 
     features: GrooveFeatures
@@ -262,6 +268,7 @@ class RansacResult:
     noise: dict[str, np.ndarray] = field(default_factory=dict)
     root_case: str = ""
     iterations: int = 0
+    fit_max_mm: float = float("nan")
 
 
 # --------------------------------------------------------------------------------------------
@@ -276,7 +283,9 @@ def detached_clusters(points: np.ndarray, params: RansacParams) -> np.ndarray:
     apart and at most ``index_gap`` positions apart). A group with fewer than ``n_cluster_min``
     points is removed when its mean distance to the TLS line through the nearest
     ``n_cluster_min`` points of the large groups just before and just after it in profile order
-    exceeds ``tau_detach``.
+    exceeds ``tau_detach``, unless it is a straight run of at least ``n_min_root`` points (all
+    within ``tau_in`` of their TLS line): a root pass isolated by dropouts on both toes, which a
+    line through the two bevels' ends would call detached.
 
     Parameters
     ----------
@@ -300,6 +309,8 @@ def detached_clusters(points: np.ndarray, params: RansacParams) -> np.ndarray:
     removed: list[np.ndarray] = []
     for g in np.flatnonzero(size < params.n_cluster_min):
         own_pos = np.flatnonzero(groups == g)
+        if _straight_run(points[own_pos], params):
+            continue
         ref = []
         before = large_pos[large_pos < own_pos[0]]
         if len(before):
@@ -320,6 +331,16 @@ def detached_clusters(points: np.ndarray, params: RansacParams) -> np.ndarray:
         if float(line.distance(points[own_pos]).mean()) > params.tau_detach:
             removed.append(own_pos)
     return np.sort(np.concatenate(removed)) if removed else np.zeros(0, dtype=int)
+
+
+def _straight_run(p: np.ndarray, params: RansacParams) -> bool:
+    """Whether a small group is a short straight run that could be a root segment: at least
+    ``n_min_root`` points, all within ``tau_in`` of their TLS line. Such a run is surface seen
+    through dropouts (the bright root pass between two dark bevel toes), not a glint; it is left to
+    RANSAC, the ghost test and error elimination."""
+    if len(p) < params.n_min_root:
+        return False
+    return bool(fit_line(p).distance(p).max() < params.tau_in)
 
 
 def hidden_depth(
@@ -1019,7 +1040,14 @@ class RansacExtractor:
         )
         slots = {name: tuple(v) for name, v in match.slots.items() if v is not None}
         return RansacResult(
-            feats, tuple(segs), idx, slots, noise, out["root_case"], out["iterations"]
+            feats,
+            tuple(segs),
+            idx,
+            slots,
+            noise,
+            out["root_case"],
+            out["iterations"],
+            out["fit_max"],
         )
 
     # ---------------------------------------------------------------------------------------
@@ -1078,7 +1106,13 @@ class RansacExtractor:
             timings_ms=timings,
             message="" if ok else "consecutive lines nearly parallel: corner undefined",
         )
-        return RansacResult(feats, tuple(segs), idx, {n: (k,) for k, n in enumerate(names)})
+        return RansacResult(
+            feats,
+            tuple(segs),
+            idx,
+            {n: (k,) for k, n in enumerate(names)},
+            fit_max_mm=float(inl.max()) if len(inl) else float("nan"),
+        )
 
 
 class _Refiner:
@@ -1147,29 +1181,53 @@ class _Refiner:
             return self.p.w_c
         return min(self.p.w_c, 0.45 * float(np.linalg.norm(c_other - c)))
 
+    def _walk(
+        self, models: dict[str, Model | None], left: str, right: str
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Case B's walk (§3.6): from each side inward over the points between the sides' inner
+        ends while δ < τ_in. Returns P2, P4 (the last points still on a side, projected onto it)
+        and the positions of the points between the walks (off both sides), or None when fewer
+        than 2 points lie between the sides, a side is not a line, or the walks cross."""
+        la, lb = models[left], models[right]
+        pos = self._between
+        if len(pos) < 2 or not (isinstance(la, Line) and isinstance(lb, Line)):
+            return None
+        q = self.pts[pos]
+        da, db = la.distance(q), lb.distance(q)
+        ia = 0
+        while ia < len(q) and da[ia] < self.p.tau_in:
+            ia += 1
+        ib = len(q) - 1
+        while ib >= 0 and db[ib] < self.p.tau_in:
+            ib -= 1
+        # P2: the last point still on side A (or A's own inner end); P4 likewise from B.
+        p2 = la.project(q[ia - 1]) if ia > 0 else la.project(self.pts[self._inner_a])
+        p4 = lb.project(q[ib + 1]) if ib < len(q) - 1 else lb.project(self.pts[self._inner_b])
+        if ia <= ib and (p4 - p2) @ (lb.m - la.m) > 0:
+            return p2, p4, pos[ia : ib + 1]
+        return None
+
+    def _case_b_root(self, models: dict[str, Model | None], left: str, right: str) -> Line | None:
+        """TLS root line through the points the case-B walk leaves between the sides (≥ 2 of
+        them), None otherwise."""
+        walk = self._walk(models, left, right)
+        if walk is None or len(walk[2]) < 2:
+            return None
+        return fit_line(self.pts[walk[2]])
+
     def _root_corners(
         self, models: dict[str, Model | None], left: str, right: str, near: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """P2, P4 when RANSAC found no root segment (cases B and absent; A has a bead model)."""
-        la, lb = models[left], models[right]
-        apex = self._x(la, lb, near)
-        pos = self._between
-        if len(pos) >= 2 and isinstance(la, Line) and isinstance(lb, Line):
-            q = self.pts[pos]
-            da, db = la.distance(q), lb.distance(q)
-            ia = 0
-            while ia < len(q) and da[ia] < self.p.tau_in:
-                ia += 1
-            ib = len(q) - 1
-            while ib >= 0 and db[ib] < self.p.tau_in:
-                ib -= 1
-            # P2: the last point still on side A (or A's own inner end); P4 likewise from B.
-            p2 = la.project(q[ia - 1]) if ia > 0 else la.project(self.pts[self._inner_a])
-            p4 = lb.project(q[ib + 1]) if ib < len(q) - 1 else lb.project(self.pts[self._inner_b])
-            if ia <= ib and (p4 - p2) @ (lb.m - la.m) > 0:
-                self.root_case = "B"
-                return p2, p4
+        """P2, P4 when there is no root model: the case-B walk with a single point off both
+        sides (corners not corrected: ``low_confidence``), else the V apex (root absent)."""
+        walk = self._walk(models, left, right)
+        if walk is not None:
+            self.root_case = "B"
+            self._walk_only = True
+            return walk[0], walk[1]
+        self._walk_only = False
         self.root_case = "absent"
+        apex = self._x(models[left], models[right], near)
         return apex, apex
 
     def _corners(self, models: dict[str, Model | None]) -> tuple[np.ndarray, bool]:
@@ -1320,10 +1378,20 @@ class _Refiner:
             (self._between > self._inner_a) & (self._between < self._inner_b)
         ]
         models = self._initial_models()
+        self._walk_only = False
         if models["bead"] is None and len(self._between) >= p.n_min_root:
             # Case A: a short root segment that RANSAC could not accept (fewer than n_min points).
             models["bead"] = fit_line(self.pts[self._between])
             self.root_case = "A"
+        elif models["bead"] is None:
+            root = self._case_b_root(models, left, right)
+            if root is not None:
+                # Case B with ≥ 2 points off both sides: their TLS line is the root, so that P2 and
+                # P4 are intersections refined by corner correction like case A. The walk's own
+                # corners are where the profile leaves a side by τ_in; where the root runs at a
+                # small angle θ to a side (a bead along the leg) that is τ_in / tan θ too far in.
+                models["bead"] = root
+                self.root_case = "B"
         corners, ok = self._corners(models)
         corners[2] = self._p3(corners)
         initial = corners.copy()
@@ -1342,6 +1410,8 @@ class _Refiner:
         e_rms = e_ref
         for n_pass in range(1, p.n_ee + 1):
             it = n_pass
+            # The §3.7 ghost test is not repeated here on the template polyline: per point or per
+            # run it made the T-joint results worse (docs/baselines.md, "What differs").
             outlier = d > max(p.tau_out, p.kappa * e_ref)
             self.assign = a
             self.usable_now = self.usable & ~outlier
@@ -1371,6 +1441,7 @@ class _Refiner:
             "messages": msgs,
             "outlier": outlier,
             "rms": e_rms,
+            "fit_max": float(d[inl].max()) if inl.any() else float("nan"),
             "segment_rms": seg_rms,
             "root_case": self.root_case,
             "iterations": it,
@@ -1447,7 +1518,12 @@ class _Refiner:
             msgs.append("root pass not found: P2 = P3 = P4 at the bevel ∩ leg apex")
         if not self.tjoint and self.root_case == "absent":
             msgs.append("open root: P2 = P3 = P4 at the groove bottom")
-        if self.root_case in ("A", "B"):
+        if self.root_case == "B" and self._walk_only:
+            # One point between the sides: no root line, so the walk's corners (where the profile
+            # leaves a side by τ_in) get no correction and nothing confirms them.
+            status = Status.LOW_CONFIDENCE
+            msgs.append("narrow root (case B): one point off the sides, corners not corrected")
+        elif self.root_case in ("A", "B"):
             msgs.append(f"narrow root (case {self.root_case})")
         elif self.root_case == "segment":
             w_r = float(np.linalg.norm(c[3] - c[1]))

@@ -110,6 +110,7 @@ def bench(
                 n_profiles=min(n, len(ds.profiles)),
                 ransac=not no_ransac,
                 seed=seed,
+                groove_type=ds.groove_type,
             )
         except ModelError as exc:
             raise UserError(str(exc)) from None

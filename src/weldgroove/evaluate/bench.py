@@ -3,7 +3,8 @@
 The paper times the network as the mean of 300 single forward passes (1.2 ms CPU) and reports
 5.4 ms for correction and 6–7 ms in all, at least five times faster than RANSAC [7]. Here every
 stage is timed per call with ``time.perf_counter_ns`` after a warm-up, on one thread, and reported as
-median and p99; the speed-up is the ratio of medians measured in the same run.
+median, p95 and p99 (the RANSAC reference's §5 protocol asks for p95); the speed-up is the ratio of
+medians measured in the same run. The machine record names the CPU model (:func:`cpu_model`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,32 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+
+
+def cpu_model() -> str:
+    """The CPU's model name: ``model name`` of ``/proc/cpuinfo`` on Linux, else
+    :func:`platform.processor`, else the architecture (:func:`platform.machine`)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                key, sep, value = line.partition(":")
+                if sep and key.strip() == "model name" and value.strip():
+                    return " ".join(value.split())
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def machine_info(**extra: object) -> dict[str, object]:
+    """What a timing depends on: ``processor`` (the CPU model, :func:`cpu_model`), ``machine``
+    (the architecture), ``python``, ``cpu_count``, plus ``extra``."""
+    return {
+        "processor": cpu_model(),
+        "machine": platform.machine(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        **extra,
+    }
 
 
 def _time_calls(fn: Callable[[int], object], n: int, warmup: int = 20) -> np.ndarray:
@@ -31,6 +58,7 @@ def _time_calls(fn: Callable[[int], object], n: int, warmup: int = 20) -> np.nda
 def _summary(ms: np.ndarray) -> dict[str, float]:
     return {
         "median_ms": float(np.median(ms)),
+        "p95_ms": float(np.percentile(ms, 95)),
         "p99_ms": float(np.percentile(ms, 99)),
         "mean_ms": float(ms.mean()),
         "n": len(ms),
@@ -44,6 +72,7 @@ def run_bench(
     n_profiles: int | None = None,
     ransac: bool = True,
     seed: int = 0,
+    groove_type: str | None = None,
 ) -> dict[str, object]:
     """Time every stage on the same profiles.
 
@@ -61,18 +90,29 @@ def run_bench(
         Also time the RANSAC baseline (the slow one).
     seed : int
         RANSAC seed.
+    groove_type : str, optional
+        Groove type of ``profiles`` (a dataset's ``groove_type``). When given, it must be the
+        model's: the T-joint model and ``RansacExtractor("tjoint")`` timed on V-groove profiles
+        measure nothing meaningful.
 
     Returns
     -------
     dict
         Flat keys ``cnn_batch1_median_ms``, ``cnn_batch1_p99_ms``, ``correction_median_ms``,
         ``correction_p99_ms``, ``extract_median_ms``, ``extract_p99_ms``, ``ransac_median_ms``,
-        ``ransac_p99_ms``, ``speedup_vs_ransac`` (RANSAC median / extractor median), plus
-        ``stages`` with full summaries and ``machine``.
+        ``ransac_p99_ms``, ``speedup_vs_ransac`` (RANSAC median / extractor median), the same
+        stages' ``*_p95_ms``, plus ``stages`` with full summaries (``median_ms``, ``p95_ms``,
+        ``p99_ms``, ``mean_ms``, ``n``) and ``machine`` (:func:`machine_info`).
+
+    Raises
+    ------
+    weldgroove.model.runtime.ModelError
+        The model cannot be loaded, or ``groove_type`` is not the model's (one line, as
+        ``weldgroove bench`` reports it).
     """
     from ..correct import correct_corners
     from ..extract import FeatureExtractor
-    from ..model.runtime import OnnxGrooveModel
+    from ..model.runtime import ModelError, OnnxGrooveModel
 
     profiles = np.asarray(profiles, dtype=np.float64)
     if profiles.ndim != 3 or profiles.shape[-1] != 2 or len(profiles) == 0:
@@ -80,6 +120,9 @@ def run_bench(
     n = min(len(profiles), 300) if n_profiles is None else n_profiles
     model = OnnxGrooveModel.load(model_name, intra_op_threads=1)
     groove = model.groove_type
+    if groove_type is not None and groove_type != groove:
+        # the wording of evaluate's and extract's check
+        raise ModelError(f"a {groove_type} dataset, the model {model_name!r} is for {groove}")
     fx = FeatureExtractor(model=model)
     n_all = len(profiles)
 
@@ -101,6 +144,8 @@ def run_bench(
         "extract_median_ms": stages["extract"]["median_ms"],
         "extract_p99_ms": stages["extract"]["p99_ms"],
     }
+    for name in ("cnn_batch1", "correction", "extract"):
+        out[f"{name}_p95_ms"] = stages[name]["p95_ms"]
     if ransac:
         from ..baselines import RansacExtractor
 
@@ -108,16 +153,12 @@ def run_bench(
         stages["ransac"] = _summary(_time_calls(lambda i: rx(pick(i)), n, warmup=3))
         out["ransac_median_ms"] = stages["ransac"]["median_ms"]
         out["ransac_p99_ms"] = stages["ransac"]["p99_ms"]
+        out["ransac_p95_ms"] = stages["ransac"]["p95_ms"]
         out["speedup_vs_ransac"] = stages["ransac"]["median_ms"] / stages["extract"]["median_ms"]
     out["stages"] = stages
     out["model"] = model_name
     out["n_profiles"] = n
-    out["machine"] = {
-        "processor": platform.processor() or platform.machine(),
-        "python": platform.python_version(),
-        "cpu_count": os.cpu_count(),
-        "threads": 1,
-    }
+    out["machine"] = machine_info(threads=1)
     return out
 
 
@@ -126,10 +167,14 @@ def format_bench(result: dict[str, object]) -> str:
     stages = result["stages"]
     assert isinstance(stages, dict)
     ext = stages["extract"]["median_ms"]
-    lines = [f"{'stage':<14}{'median ms':>11}{'p99 ms':>10}{'× extract':>11}{'calls':>7}"]
+    lines = [
+        f"{'stage':<14}{'median ms':>11}{'p95 ms':>10}{'p99 ms':>10}{'× extract':>11}{'calls':>7}"
+    ]
     for name, s in stages.items():
+        p95 = s.get("p95_ms", float("nan"))
         lines.append(
-            f"{name:<14}{s['median_ms']:>11.4f}{s['p99_ms']:>10.4f}{s['median_ms'] / ext:>11.2f}{s['n']:>7}"
+            f"{name:<14}{s['median_ms']:>11.4f}{p95:>10.4f}{s['p99_ms']:>10.4f}"
+            f"{s['median_ms'] / ext:>11.2f}{s['n']:>7}"
         )
     if "speedup_vs_ransac" in result:
         lines.append(
