@@ -9,9 +9,10 @@ turns the tangent towards +z (positive curvature), a concave (inner) corner nega
 - T-joint: P2 and P4 are the two strongest concave peaks, P1 the strongest convex peak before P2,
   P3 the point half way (arc length) from P2 to P4 along the profile, P5 the line fitted to the
   brace wall before P1, intersected with the profile after P4 (DESIGN.md's definition of P5).
-- V-groove: P1 / P5 the strongest convex peaks left / right of the root, P2 / P4 the two strongest
-  concave peaks between them (one peak, or a gap in the data: the open-root groove bottom, P2 = P3 =
-  P4), P3 half way from P2 to P4.
+- V-groove: P1 / P5 the strongest convex peaks before / after the groove's bottom (the point
+  deepest below the chord between the profile's ends, wherever the groove lies in the field of
+  view), P2 / P4 the two strongest concave peaks between them (one peak, or a stretch of columns
+  without data at the bottom: the open-root gap, P2 = P3 = P4), P3 half way from P2 to P4.
 
 On ideal profiles this is the paper's label generator; on raw profiles it is the naive baseline:
 it never raises for bad data and returns NaN rows for points it cannot place.
@@ -50,6 +51,12 @@ def resample_by_arclength(
     bridged : ndarray (L,) bool
         True for samples on a bridged gap.
     """
+    curve, seg, k = _resample(points, spacing)
+    return curve, seg[k] > max_gap
+
+
+def _resample(points: np.ndarray, spacing: float):
+    """:func:`resample_by_arclength` and, per sample, the input segment it lies on."""
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     n = max(int(np.floor(s[-1] / spacing)) + 1, 2)
@@ -57,15 +64,20 @@ def resample_by_arclength(
     x = np.interp(t, s, points[:, 0])
     z = np.interp(t, s, points[:, 1])
     k = np.clip(np.searchsorted(s, t, side="right") - 1, 0, len(seg) - 1)
-    return np.stack([x, z], axis=1), seg[k] > max_gap
+    return np.stack([x, z], axis=1), seg, k
 
 
 def _clean(points: np.ndarray, window: int = 7, tol: float = 1.0) -> np.ndarray:
     """Drop isolated outliers (spikes) whose z departs from the running median by more than tol."""
+    return points[_clean_mask(points, window, tol)]
+
+
+def _clean_mask(points: np.ndarray, window: int = 7, tol: float = 1.0) -> np.ndarray:
+    """The points :func:`_clean` keeps, as a mask."""
     if len(points) < window:
-        return points
+        return np.ones(len(points), dtype=bool)
     med = median_filter(points[:, 1], size=window, mode="nearest")
-    return points[np.abs(points[:, 1] - med) <= tol]
+    return np.abs(points[:, 1] - med) <= tol
 
 
 def _corners(kappa: np.ndarray, sign: float, spacing: float, min_turn: float):
@@ -130,7 +142,8 @@ def derivative_corners(
     Parameters
     ----------
     profile : ndarray (M, 2)
-        [x, z] in the sensor frame, mm, column order; NaN rows are invalid points.
+        [x, z] in the sensor frame, mm, column order; NaN rows are invalid points. Keep them: a
+        V-groove's open root is recognised by its missing columns.
     groove_type : str
         ``"tjoint"`` or ``"vgroove"``.
     spacing : float
@@ -166,13 +179,18 @@ def derivative_corners(
     prof = np.asarray(profile, float)
     if prof.ndim != 2 or prof.shape[1] != 2:
         raise ValueError(f"profile must have shape (M, 2), got {prof.shape}")
-    pts = prof[np.all(np.isfinite(prof), axis=1)]
+    col = np.flatnonzero(np.all(np.isfinite(prof), axis=1))  # column of each valid point
+    if len(col) < min_points:
+        return out
+    col = col[_clean_mask(prof[col])]
+    pts = prof[col]
     if len(pts) < min_points:
         return out
-    pts = _clean(pts)
-    if len(pts) < min_points:
-        return out
-    curve, bridged = resample_by_arclength(pts, spacing, max_gap=1.0)
+    curve, seg_len, seg_of = _resample(pts, spacing)
+    bridged = seg_len[seg_of] > 1.0
+    # a bridge over columns without data (rays through an open root, dropouts), not merely over
+    # a steep face that the columns sample sparsely
+    hole = bridged & (np.diff(col) > 1)[seg_of]
     L = len(curve)
     if L < 20:
         return out
@@ -222,16 +240,25 @@ def derivative_corners(
     # V-groove
     if len(cv) < 2:
         return out
-    mid_x = 0.5 * (curve[0, 0] + curve[-1, 0])
-    left = cv[curve[cv, 0] < mid_x]
-    right = cv[curve[cv, 0] >= mid_x]
-    if len(left) == 0 or len(right) == 0:
+    # P1 / P5 either side of the groove's bottom: the point deepest below the chord between the
+    # profile's ends (not the middle of the field of view: the groove need not be centred in it)
+    chord = sm[-1] - sm[0]
+    nrm = np.array([-chord[1], chord[0]]) * (1.0 if chord[0] >= 0 else -1.0)
+    i_deep = int(np.argmax((sm - sm[0]) @ nrm))
+    left, right = cv < i_deep, cv > i_deep
+    if not (np.any(left) and np.any(right)):
         return out
-    i1 = int(left[np.argmax(tv[np.isin(cv, left)])])
-    i5 = int(right[np.argmax(tv[np.isin(cv, right)])])
+    i1 = int(cv[left][np.argmax(tv[left])])
+    i5 = int(cv[right][np.argmax(tv[right])])
     out[0], out[4] = at(i1), at(i5)
     inner = (cc > i1) & (cc < i5)
-    gap = np.flatnonzero(bridged[i1:i5]) + i1
+    # an open root: a stretch without data at the groove's bottom (one elsewhere, e.g. a bevel
+    # the camera cannot see, is no root gap)
+    gap = np.flatnonzero(hole[i1:i5]) + i1
+    if len(gap):
+        runs = np.split(gap, np.flatnonzero(np.diff(gap) > 1) + 1)
+        near = [r for r in runs if r[0] - 1 - half <= i_deep <= r[-1] + 1 + half]
+        gap = near[0] if near else gap[:0]
     if np.sum(inner) >= 2 and len(gap) == 0:
         ci, ti = cc[inner], tc[inner]
         top = np.sort(ci[np.argsort(ti)[-2:]])

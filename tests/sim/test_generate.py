@@ -327,3 +327,36 @@ def test_sector_bounds_are_checked(tmp_path):
     back = load_config("test", overrides={"scan": {"phi_start": 100.0, "phi_end": 40.0}})
     ds = load_dataset(generate_dataset(back, tmp_path / "b.h5", 7, seed=1, scan="sector"))
     np.testing.assert_allclose(ds.meta["phi_deg"], np.linspace(100, 40, 7))
+
+
+@pytest.mark.parametrize(("start", "end"), [(0.0, 180.0), (180.0, 0.0), (10.0, -10.0)])
+def test_every_scan_patch_covers_at_most_its_scene_span(start, end):
+    """One mesh patch per 40 mm of seam (scan.scene_span), forwards and backwards. On a θ = 55°,
+    β = 0.9 joint, whose seam length per degree varies most, a backward 180→0° sector was grouped
+    by the reversed list of arc lengths: up to 62.4 mm per patch. Now ≤ 40 mm in both directions:
+    patch k holds the poses 40k to 40(k + 1) mm of seam from the scan's start."""
+    from weldgroove.geometry.tjoint import _saddle_derivative
+    from weldgroove.simulate.generate import JOINT_KEY, make_plan, sample_tjoint, scene_rng
+
+    joint = {
+        "leg_diameter": [600, 600],
+        "beta": [0.9, 0.9],
+        "theta": [55, 55],
+        "brace_wall": [20, 20],
+    }
+    over = {"scan": {"phi_start": start, "phi_end": end}, "tjoint": joint}
+    cfg = load_config("test", overrides=over)
+    plan = make_plan(cfg, 300, "sector", seed=1)
+    spec, _ = sample_tjoint(scene_rng(1, cfg.seed_salt, JOINT_KEY), cfg)
+    fine = np.linspace(min(start, end), max(start, end), 20001)
+    d = np.linalg.norm(_saddle_derivative(spec, fine), axis=-1) * np.radians(fine[1] - fine[0])
+    arc = np.concatenate([[0.0], np.cumsum(0.5 * (d[1:] + d[:-1]))])
+    from_start = np.abs(np.interp(plan.phi, fine, arc) - np.interp(start, fine, arc))
+    spans = [
+        np.ptp(from_start[a:b]) for a, b in zip(plan.starts[:-1], plan.starts[1:], strict=True)
+    ]
+    assert max(spans) <= cfg.scan.scene_span
+    assert np.all(np.diff(from_start) > 0)  # poses in scan order
+    # patch k holds the poses 40k … 40(k+1) mm from the start
+    for k, (a, b) in enumerate(zip(plan.starts[:-1], plan.starts[1:], strict=True)):
+        assert np.all((from_start[a:b] >= 40 * k - 1e-9) & (from_start[a:b] < 40 * (k + 1)))

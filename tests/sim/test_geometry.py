@@ -233,3 +233,102 @@ def test_tjoint_convex_bead_toes_respect_the_least_toe_angle_round_the_joint():
     assert np.isclose(angles[convex].min(axis=1), 90.0, atol=1e-6).sum() >= 6  # the rule binds
     old, _ = toes(GroovePrep(bead_convexity=2.0, toe_radius=0.8, min_toe_angle=0.0))
     assert old[:, 0].min() < 30.0
+
+
+def _swept_fold(spec, prep, phi, h=1e-3):
+    """Numerical fold of the sections at ``phi``: d(O_b)/dφ along the seam tangent over the
+    saddle curve's own speed (1 = the root keeps pace with the outer curve, ≤ 0 = folded)."""
+    from weldgroove.geometry.tjoint import _saddle_derivative
+
+    phi = np.asarray(phi, float)
+    a = tjoint_sections(spec, prep, np.concatenate([phi - h, phi + h]))
+    n = len(phi)
+    x = a.frame.to_world(a.root[:, None])[:, 0]
+    dx = (x[n:] - x[:n]) / (2 * h)
+    speed = np.linalg.norm(_saddle_derivative(spec, phi), axis=-1) * np.pi / 180
+    return np.sum(dx * a.frame.t[:n], axis=1) / speed
+
+
+@pytest.mark.parametrize(
+    ("R", "r", "t_b", "e", "g"),
+    [(300, 270, 40, 0, 3), (300, 280, 25, 0, 0), (1000, 960, 40, 0, 5), (600, 500, 30, 40, 2)],
+)
+def test_fold_margin_closed_form_is_the_swept_sections_fold(R, r, t_b, e, g):
+    """saddle_fold_margin (closed form at the saddle of a T joint) against the fold of the swept
+    sections themselves, its minimum over φ: equal within 0.005."""
+    from weldgroove.geometry import saddle_fold_margin
+
+    spec = TJointSpec(R=R, r=r, theta=90, t_b=t_b, e=e)
+    prep = GroovePrep(root_gap=g, waviness_amplitude=0)
+    phi = np.concatenate(
+        [np.arange(0, 360, 2.0), np.arange(80, 100, 0.1), np.arange(260, 280, 0.1)]
+    )
+    numeric = _swept_fold(spec, prep, phi).min()
+    assert float(saddle_fold_margin(R, r, t_b, e, g)) == pytest.approx(numeric, abs=0.005)
+    if e == 0 and g == 0:  # the dimensionless form
+        b, tau = r / R, t_b / R
+        want = 2 - tau / b - np.sqrt(1 - (b - tau) ** 2) / np.sqrt(1 - b * b)
+        assert float(saddle_fold_margin(R, r, t_b)) == pytest.approx(want, abs=1e-12)
+
+
+def test_beta_too_close_to_one_is_refused_in_one_line():
+    """β = 0.97 at R = 300, t_b = 40 folds (audit: P2/P3 6 mm off their own section); β = 0.99
+    at θ = 60° crashed. Both are refused with the values and the largest β (0.942); β = 0.94
+    passes (margin 0.126) but not with a 3 mm root gap (0.07)."""
+    for args in ((300, 291, 90, 40), (300, 297, 60, 40), (1000, 990, 90, 40)):
+        with pytest.raises(ValueError, match=r"beta = 0\.9[79]0 is too close to 1") as err:
+            TJointSpec(*args)
+        assert "\n" not in str(err.value) and "fold margin" in str(err.value)
+    with pytest.raises(ValueError, match=r"beta <= 0\.942 for this R, t_b and e"):
+        TJointSpec(300, 291, 90, 40)
+    spec = TJointSpec(300, 282, 90, 40)
+    tjoint_sections(spec, GroovePrep(root_gap=1.0), [90.0])
+    with pytest.raises(ValueError, match=r"root gap 3 mm cannot be simulated.*beta <= 0\.93"):
+        tjoint_sections(spec, GroovePrep(root_gap=3.0), [0.0])  # refused at any φ: the joint
+
+
+@pytest.mark.parametrize("theta", [90.0, 60.0])
+def test_joint_at_the_beta_limit_keeps_its_labels_on_its_sections(theta):
+    """The largest accepted β for R = 300, t_b = 40, g = 3 (margin 0.1): the sections still sweep
+    forwards and the ground truth of the nominal pose is the section's own points (< 0.01 mm) at
+    φ = 85…95°, where a folded joint is 0.4–6 mm off."""
+    from weldgroove.geometry.tjoint import _largest_beta
+    from weldgroove.sensor import ScannerSpec
+    from weldgroove.simulate.plan import tjoint_poses
+    from weldgroove.simulate.scene import build_tjoint_scene, ground_truth
+
+    b = _largest_beta(300.0, 40.0, 0.0, 3.0)
+    assert b == pytest.approx(0.9377, abs=5e-4)
+    spec, prep = TJointSpec(300, 300 * b, theta, 40), GroovePrep(root_gap=3.0, waviness_amplitude=0)
+    assert _swept_fold(spec, prep, np.arange(80, 100.1, 0.5)).min() > 0.09
+    for phi in (85.0, 90.0, 95.0):
+        scene = build_tjoint_scene(spec, prep, phi)
+        T, _ = tjoint_poses(spec, prep, [phi], ScannerSpec())
+        s = tjoint_sections(spec, prep, [phi])
+        own = ((s.frame.to_world(s.points)[0] - T[0, :3, 3]) @ T[0, :3, :3])[:, [0, 2]]
+        assert np.max(np.linalg.norm(ground_truth(scene, T)[0] - own, axis=1)) < 0.01
+
+
+def test_min_wall_angle_is_honoured_or_refused():
+    """ε = ψ − φ_g ≥ min_wall_angle in every section; where ψ leaves too little groove (the least
+    groove angle is ½·min(band low end, ψ − 1°)) the value is refused. Before, ε was 11.25° at
+    ψ = 15° with the 20° default, and 71.25° at ψ = 90° with 80°."""
+    from weldgroove.geometry import max_wall_angle
+
+    np.testing.assert_allclose(max_wall_angle([15.0, 60.0, 90.0]), [11.25, 45.0, 71.25])
+    with pytest.raises(ValueError, match=r"psi = 15\.00 deg.*min_wall_angle <= 11\.25"):
+        groove_angle_for([15.0, 25.0, 90.0], 0.5, 20.0)
+    with pytest.raises(ValueError, match=r"min_wall_angle <= 71\.25"):
+        groove_angle_for([90.0], 0.5, 80.0)
+    assert float(15.0 - groove_angle_for([15.0], 0.5, 11.25)[0]) == pytest.approx(11.25)
+    psi = np.linspace(26.7, 180, 500)
+    for m in (0.0, 10.0, 20.0):
+        assert np.all(psi - groove_angle_for(psi, 1.0, m) >= m - 1e-9)
+    # a whole joint: refused when its heel (ψ = θ = 20°) cannot honour the value, at any φ
+    y = TJointSpec(R=600, r=300, theta=20, t_b=20)
+    with pytest.raises(ValueError, match=r"psi = 20\.00 deg at phi = 0\.0 deg, allows at most 15"):
+        tjoint_sections(y, GroovePrep(), [90.0])
+    sec = tjoint_sections(y, GroovePrep(min_wall_angle=15.0), np.linspace(0, 350, 36))
+    assert np.all(sec.psi - sec.groove_angle >= 15.0 - 1e-9)
+    with pytest.raises(ValueError, match="min_wall_angle"):
+        GroovePrep(min_wall_angle=-1.0)

@@ -5,6 +5,7 @@ section polylines and feature points.
 """
 
 from .tjoint import (
+    MIN_FOLD_MARGIN,
     GroovePrep,
     SectionFrame,
     TJointSections,
@@ -13,6 +14,8 @@ from .tjoint import (
     dihedral_angle,
     groove_angle_for,
     leg_normal,
+    max_wall_angle,
+    saddle_fold_margin,
     saddle_point,
     saddle_tangent,
     section_frame,
@@ -22,6 +25,7 @@ from .tjoint import (
 from .vgroove import VGrooveSection, VGrooveSpec, vgroove_section
 
 __all__ = [
+    "MIN_FOLD_MARGIN",
     "GroovePrep",
     "SectionFrame",
     "TJointSections",
@@ -32,6 +36,8 @@ __all__ = [
     "dihedral_angle",
     "groove_angle_for",
     "leg_normal",
+    "max_wall_angle",
+    "saddle_fold_margin",
     "saddle_point",
     "saddle_tangent",
     "section_frame",

@@ -8,9 +8,19 @@ a = (cos θ, 0, sin θ) through (0, e, 0). φ is the brace circumferential angle
 The groove at angle φ is built in the normal section plane Π(φ) of the (outer) saddle curve, with
 2D coordinates (s, h): origin at the saddle point P(φ) on both outer surfaces, s along u_c (on the
 leg surface, away from the brace), h along the leg's outward normal n_c. The leg is the exact
-ellipse arc h = −R + sqrt(R² − c²s²); the brace outer wall is the exact brace cylinder; the brace
-inner wall is its offset line at t_b (hidden under the bead, so its tangent-plane approximation never
-reaches a profile). Units: mm and degrees in the public API.
+ellipse arc h = −R + sqrt(R² − c²s²); the brace outer wall is the exact brace cylinder. The brace
+inner wall is *not* the r − t_b cylinder: it is the straight line in Π parallel to the outer wall's
+tangent at the saddle point P(φ), offset by t_b into the brace (the tangent plane of the outer wall
+moved inwards). It fixes only the brace root O_b (where that line is the root gap g above the leg)
+and is hidden under the bead, so it never reaches a profile. At the crowns and, for a T joint, at the
+saddle it coincides with the inner cylinder; elsewhere it departs from it as the outer wall curves
+away from its tangent in Π (e.g. O_b is ≈ 3 mm off the r − t_b cylinder at R = 300, r = 270,
+θ = 60°, t_b = 40, φ = 85°). Units: mm and degrees in the public API.
+
+Limits (refused with a ValueError that names the values): a brace too close in size to the leg for
+its wall thickness (:func:`saddle_fold_margin`: near the saddle the sections would fold back) and a
+``min_wall_angle`` that the joint's smallest dihedral angle cannot honour
+(:func:`max_wall_angle`).
 """
 
 from __future__ import annotations
@@ -22,6 +32,7 @@ import numpy as np
 from .bead import bead_section
 
 __all__ = [
+    "MIN_FOLD_MARGIN",
     "GroovePrep",
     "SectionFrame",
     "TJointSections",
@@ -30,6 +41,8 @@ __all__ = [
     "dihedral_angle",
     "groove_angle_for",
     "leg_normal",
+    "max_wall_angle",
+    "saddle_fold_margin",
     "saddle_point",
     "saddle_tangent",
     "section_frame",
@@ -54,6 +67,11 @@ class TJointSpec:
         Brace wall thickness, mm.
     e : float
         Out-of-plane eccentricity of the brace axis, mm (|e| + r < R).
+
+    A joint whose brace wall would fold the normal sections near the saddle is refused:
+    :func:`saddle_fold_margin` (with no root gap) must be at least :data:`MIN_FOLD_MARGIN`, which
+    bounds β = r/R from above for a given t_b/R (β ≤ 0.942 for R = 300, t_b = 40; ≤ 0.984 for
+    R = 300, t_b = 12 or R = 1000, t_b = 40).
     """
 
     R: float = 600.0
@@ -73,6 +91,7 @@ class TJointSpec:
             raise ValueError(f"theta must be in [15, 90] degrees, got {self.theta}")
         if not (0 < self.t_b < 0.5 * self.r):
             raise ValueError(f"brace wall t_b must be in (0, r/2), got {self.t_b} for r={self.r}")
+        _check_fold(self, 0.0)
 
     @property
     def beta(self) -> float:
@@ -169,13 +188,91 @@ def dihedral_angle(spec: TJointSpec, phi: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(cos_psi, -1.0, 1.0)))
 
 
+#: Least :func:`saddle_fold_margin` of a joint (with its root gap) that is simulated: near the
+#: saddle the groove root must still move along the seam at a tenth of the outer saddle curve's
+#: speed. Below zero the swept sections fold back and the labels are wrong (measured: 0.4–2.2 mm
+#: off their own section at fold margin −0.05; exact at 0.00 and above).
+MIN_FOLD_MARGIN = 0.1
+
+
+def _fold(R, r, t_b, e=0.0, root_gap=0.0):
+    """(margin, s_b, ρ) of :func:`saddle_fold_margin`, broadcast over the arguments."""
+    R, r, t_b, e, g = np.broadcast_arrays(*(np.asarray(v, float) for v in (R, r, t_b, e, root_gap)))
+    y_s = np.abs(e) + r
+    b = y_s / R
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ca = np.sqrt(1.0 - b * b)
+        z_b = np.sqrt((R + g) ** 2 - (y_s - t_b) ** 2)
+        s_b = -t_b * ca - b * (z_b - R * ca)
+        rho = r * ca
+        margin = 1.0 + s_b / rho
+    margin = np.where(np.isfinite(margin) & (b < 1), margin, -np.inf)
+    return margin, s_b, rho
+
+
+def saddle_fold_margin(R, r, t_b, e=0.0, root_gap=0.0) -> np.ndarray:
+    """How far the normal sections of a joint are from folding back near the saddle (1 = not at
+    all, ≤ 0 = folded); scalars or arrays (broadcast).
+
+    The groove is built in the normal sections Π(φ) of the *outer* saddle curve. A point at
+    s (along u_c; s < 0 towards the brace) moves along the seam at 1 − s·κ_u times the curve's
+    speed, κ_u the curve's curvature towards u_c. The groove root O_b, where the inner-wall line
+    meets the leg (a root gap g above it), is the point of a section farthest on the brace side;
+    where the margin 1 − s_b·κ_u reaches zero, neighbouring sections cross before it and the swept
+    bevel, root face and bead fold back over themselves (their feature curves cross a laser
+    plane three times). Closed form at the saddle of a T joint (θ = 90°, φ = ±90°), where Π is
+    perpendicular to the leg axis: the walls are the lines y = y_s and y = y_s − t_b with
+    y_s = |e| + r, the leg the circle of radius R, the curve's radius of curvature
+    ρ = r·cos α with sin α = y_s/R, and
+
+        s_b = −t_b·cos α − sin α·(√((R + g)² − (y_s − t_b)²) − R·cos α),  margin = 1 + s_b/ρ.
+
+    It is the minimum over φ for a T joint (within 0.005 of the swept sections' own fold, checked
+    numerically on 103 joints near the limit, eccentric braces included); for a Y joint (θ < 90°)
+    the minimum lies a few degrees from the saddle and is 0.000–0.055 larger (97 joints, θ
+    45–90°), so the T-joint value bounds it. It falls as β = r/R → 1, with t_b/R and with g/R; in the dimensionless form
+    (e = g = 0, τ = t_b/R) margin = 2 − τ/β − √(1 − (β − τ)²)/√(1 − β²).
+
+    >>> round(float(saddle_fold_margin(300, 270, 40, root_gap=3)), 3)   # β = 0.9
+    0.343
+    >>> round(float(saddle_fold_margin(300, 291, 40, root_gap=3)), 3)   # β = 0.97: folded
+    -0.465
+    """
+    return _fold(R, r, t_b, e, root_gap)[0]
+
+
+def _largest_beta(R: float, t_b: float, e: float, root_gap: float) -> float | None:
+    """The largest β (with R, t_b, e, g kept) whose fold margin reaches MIN_FOLD_MARGIN."""
+    b = np.linspace(2.0 * t_b / R, 1.0 - abs(e) / R, 4001)[1:-1]
+    ok = _fold(R, b * R, t_b, e, root_gap)[0] >= MIN_FOLD_MARGIN
+    return float(b[ok].max()) if np.any(ok) else None
+
+
+def _check_fold(spec: TJointSpec, root_gap: float) -> None:
+    margin, s_b, rho = (float(v) for v in _fold(spec.R, spec.r, spec.t_b, spec.e, root_gap))
+    if margin >= MIN_FOLD_MARGIN:
+        return
+    gap = f", root gap {root_gap:g} mm" if root_gap else ""
+    best = _largest_beta(spec.R, spec.t_b, spec.e, root_gap)
+    hint = f"beta <= {best:.3f} for this R, t_b and e" if best else "a thinner wall"
+    raise ValueError(
+        f"joint R={spec.R:g}, r={spec.r:g}, t_b={spec.t_b:g}, e={spec.e:g}{gap} cannot be "
+        f"simulated: beta = {spec.beta:.3f} is too close to 1 for this wall; near the saddle the "
+        f"groove root lies {-s_b:.1f} mm from the outer saddle curve, whose radius of curvature "
+        f"there is {rho:.1f} mm, so the normal sections fold back (fold margin {margin:.2f}, need "
+        f">= {MIN_FOLD_MARGIN}); use {hint}"
+    )
+
+
 def section_index(phi: np.ndarray, n_sections: int = 6) -> np.ndarray:
     """Section of the joint (0 = heel … n−1 = toe) for angle(s) φ, degrees.
 
     The angle is folded by the joint's symmetry about its plane (φ and 360° − φ are alike) into
     [0°, 180°] and cut into ``n_sections`` equal bands: with six, 0–30° heel, 30–60°, 60–90° and
     90–120° either side of the saddle, 120–150°, 150–180° toe (the paper's Fig. 3 sections of a
-    half-joint scan).
+    half-joint scan). That symmetry holds for a centred brace only: with an eccentricity e ≠ 0
+    the two sides differ (ψ = 114.0° at φ = 60° and 85.1° at 300° for R = 600, r = 300, θ = 60°,
+    e = 148.5) but fall in the same section.
     """
     p = np.mod(np.asarray(phi, float), 360.0)
     folded = np.where(p > 180.0, 360.0 - p, p)
@@ -229,20 +326,56 @@ _ZONE_LO = np.array([7.5, 20.0, 37.5, 37.5, 45.0, 45.0])
 _ZONE_HI = np.array([10.0, 30.0, 40.0, 55.0, 60.0, 60.0])
 
 
+def _least_groove_angle(psi: np.ndarray) -> np.ndarray:
+    """The smallest groove angle φ_g a section gets, degrees: half the zone band's lower end
+    (and below ψ − 1°), so that the bevel always opens away from the leg."""
+    return 0.5 * np.minimum(np.interp(psi, _ZONE_PSI, _ZONE_LO), psi - 1.0)
+
+
+def max_wall_angle(psi: np.ndarray) -> np.ndarray:
+    """The largest ``min_wall_angle`` (degrees) that :func:`groove_angle_for` can honour at the
+    dihedral angle ψ (degrees): ψ minus the least groove angle, ψ − ½·min(band low end, ψ − 1°).
+
+    It rises with ψ: 20° at ψ = 26.7°, 41.2° at ψ = 55°, 45° at ψ = 60° (the train
+    distribution's smallest, at the heel of a θ = 60° joint).
+
+    >>> [round(float(v), 2) for v in max_wall_angle([15.0, 26.6667, 60.0])]
+    [11.25, 20.0, 45.0]
+    """
+    psi = np.asarray(psi, float)
+    return psi - _least_groove_angle(psi)
+
+
 def groove_angle_for(
     psi: np.ndarray, bias: float = 0.5, min_wall_angle: float = 20.0
 ) -> np.ndarray:
     """Groove angle φ_g (degrees) chosen from the local dihedral angle ψ (degrees).
 
     ``bias`` ∈ [0, 1] places φ_g inside the zone's band (0 = narrowest). φ_g is capped so that
-    the bevel face makes at least ``min_wall_angle`` with the brace wall (ε = ψ − φ_g), which keeps
-    the bevel length L_b = (t_b − f)/sin ε bounded (a heel is built up rather than feathered).
+    the bevel face makes at least ``min_wall_angle`` with the brace wall (ε = ψ − φ_g ≥
+    ``min_wall_angle``, always), which keeps the bevel length L_b = (t_b − f)/sin ε bounded (a heel
+    is built up rather than feathered). The cap may not take φ_g below the least groove angle
+    (half the band's low end, see :func:`max_wall_angle`): where ψ is too small for that, a
+    ValueError names ψ and the largest ``min_wall_angle`` that ψ allows.
+
+    >>> [round(float(v), 2) for v in groove_angle_for([30.0, 90.0, 180.0], 0.5, 20.0)]
+    [10.0, 42.5, 52.5]
     """
     psi = np.asarray(psi, float)
     lo = np.interp(psi, _ZONE_PSI, _ZONE_LO)
     hi = np.interp(psi, _ZONE_PSI, _ZONE_HI)
     g = lo + float(np.clip(bias, 0.0, 1.0)) * (hi - lo)
-    return np.maximum(np.minimum(g, psi - min_wall_angle), 0.5 * np.minimum(lo, psi - 1.0))
+    least = _least_groove_angle(psi)
+    bad = psi - min_wall_angle < least - 1e-9
+    if np.any(bad):
+        p = float(np.min(psi[bad]))
+        raise ValueError(
+            f"min_wall_angle {min_wall_angle:g} deg cannot be honoured at a dihedral angle psi = "
+            f"{p:.2f} deg: the groove angle would be {p - min_wall_angle:.2f} deg, below the least "
+            f"{float(_least_groove_angle(p)):.2f} deg; use min_wall_angle <= "
+            f"{float(max_wall_angle(p)):.2f} deg there"
+        )
+    return np.maximum(np.minimum(g, psi - min_wall_angle), least)
 
 
 @dataclass(frozen=True)
@@ -277,7 +410,9 @@ class GroovePrep:
     groove_bias : float
         Position of the groove angle inside its zone band (see :func:`groove_angle_for`).
     min_wall_angle : float
-        Smallest angle between bevel face and brace wall, degrees.
+        Smallest angle ε between bevel face and brace wall, degrees; honoured in every section.
+        It may not exceed :func:`max_wall_angle` of the joint's smallest dihedral angle (the heel
+        of a Y joint): :func:`tjoint_sections` refuses such a joint and preparation.
     waviness_amplitude : float
         Bevel waviness amplitude normal to the face, mm (flame-cut / ground, 0.2–0.5).
     waviness_wavelength : float
@@ -313,6 +448,7 @@ class GroovePrep:
             "toe_radius": self.toe_radius >= 0,
             "min_toe_angle": 0 <= self.min_toe_angle < 180,
             "bead_fill": 0 <= self.bead_fill <= 1,
+            "min_wall_angle": 0 <= self.min_wall_angle < 180,
             "waviness_wavelength": self.waviness_wavelength > 0,
             "waviness_seam_wavelength": self.waviness_seam_wavelength > 0,
         }
@@ -345,7 +481,10 @@ class TJointSections:
     frame : SectionFrame
         Frames, arrays (S, 3).
     psi, groove_angle, bead_width : ndarray (S,)
-        Dihedral angle ψ, groove angle φ_g (degrees) and bead width w_r (mm).
+        Dihedral angle ψ, groove angle φ_g (degrees) and bead width w_r (mm). φ_g is the bevel's
+        angle from u_c, the leg's tangent at the outer saddle point P(φ); where the bevel line
+        meets the leg (which curves away towards the brace) the groove's wedge is narrower (by a
+        median 1.3°, up to 9° in the train distribution).
     c2 : ndarray (S,)
         Leg ellipse parameter c² = 1 − (u·x̂)².
     points : ndarray (S, 5, 2)
@@ -485,6 +624,29 @@ def _wall_curve(sec: TJointSections, lengths: np.ndarray) -> np.ndarray:
     return out
 
 
+def _min_dihedral(spec: TJointSpec) -> tuple[float, float]:
+    """(ψ_min, φ at it), degrees: the joint's smallest dihedral angle (θ at the heel when e = 0)."""
+    ph = np.linspace(0.0, 360.0, 721)
+    psi = dihedral_angle(spec, ph)
+    p0 = ph[int(np.argmin(psi))]
+    fine = np.linspace(p0 - 0.5, p0 + 0.5, 201)
+    psi = dihedral_angle(spec, fine)
+    k = int(np.argmin(psi))
+    return float(psi[k]), float(np.mod(fine[k], 360.0))
+
+
+def _check_wall_angle(spec: TJointSpec, min_wall_angle: float) -> None:
+    psi, at = _min_dihedral(spec)
+    most = float(max_wall_angle(psi))
+    if min_wall_angle > most + 1e-9:
+        raise ValueError(
+            f"min_wall_angle {min_wall_angle:g} deg cannot be honoured on the joint R={spec.R:g}, "
+            f"r={spec.r:g}, theta={spec.theta:g}, e={spec.e:g}: its smallest dihedral angle, psi "
+            f"= {psi:.2f} deg at phi = {at:.1f} deg, allows at most {most:.2f} deg (a least "
+            f"groove angle of {psi - most:.2f} deg)"
+        )
+
+
 def _smoothstep(x: np.ndarray) -> np.ndarray:
     x = np.clip(x, 0.0, 1.0)
     return x * x * (3 - 2 * x)
@@ -525,6 +687,9 @@ def tjoint_sections(
     TJointSections
     """
     phi = np.atleast_1d(np.asarray(phi, float))
+    # the joint and its preparation must be buildable all round, not only at these angles
+    _check_fold(spec, prep.root_gap)
+    _check_wall_angle(spec, prep.min_wall_angle)
     R = spec.R
     fr = section_frame(spec, phi)
     psi_deg = dihedral_angle(spec, phi)
@@ -543,6 +708,14 @@ def tjoint_sections(
         res = p0[:, 1] + mu * d_w[:, 1] - _leg_h(R, c2, s) - g
         der = d_w[:, 1] - _leg_slope(R, c2, s) * d_w[:, 0]
         mu = mu - res / der
+    s = p0[:, 0] + mu * d_w[:, 0]
+    res = p0[:, 1] + mu * d_w[:, 1] - _leg_h(R, c2, s) - g
+    if np.any(~(np.abs(res) < 1e-6)):  # never seen for a joint that passes _check_fold
+        j = int(np.argmax(np.where(np.isfinite(res), np.abs(res), np.inf)))
+        raise ValueError(
+            f"brace root not found at phi = {phi[j]:g} deg (R={R:g}, r={spec.r:g}, t_b={t_b:g}, "
+            f"root gap {g:g} mm): the inner-wall line does not meet the leg there"
+        )
     o_b = p0 + mu[:, None] * d_w
     o_f = o_b + f * n_w
     phg_deg = groove_angle_for(psi_deg, prep.groove_bias, prep.min_wall_angle)
@@ -555,7 +728,11 @@ def tjoint_sections(
     dd = _perp(spec, _dir3(fr, d_g))
     _, lam_w = _cyl_roots(a0, dd, spec.r)
     if np.any(~np.isfinite(lam_w)) or np.any(lam_w <= 0):
-        raise ValueError("bevel does not reach the brace outer wall; check t_b and root face")
+        j = int(np.argmin(np.where(np.isfinite(lam_w), lam_w, -np.inf)))
+        raise ValueError(
+            f"bevel does not reach the brace outer wall at phi = {phi[j]:g} deg (R={R:g}, "
+            f"r={spec.r:g}, theta={spec.theta:g}, t_b={t_b:g}, root face {f:g} mm)"
+        )
     w_pt = o_f + lam_w[:, None] * d_g
     w3 = _to3(fr, w_pt)
     ncyl = _perp(spec, w3 - c0)

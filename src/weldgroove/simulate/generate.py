@@ -211,8 +211,9 @@ def make_plan(config: GeneratorConfig, n: int, scan: str | None = None, seed: in
     fine = np.linspace(min(a, b), max(a, b), 20001)
     d = np.linalg.norm(_saddle_derivative(spec, fine), axis=-1) * np.radians(fine[1] - fine[0])
     arc = np.concatenate([[0.0], np.cumsum(0.5 * (d[1:] + d[:-1]))])
-    arc_pose = np.interp(phi, fine, arc) if b >= a else np.interp(phi, fine, arc)[::-1]
-    group = np.floor((arc_pose - arc_pose.min()) / s.scene_span).astype(np.int64)
+    # seam length from the scan's start (the fine grid runs from the lower angle)
+    arc_pose = np.interp(phi, fine, arc) if b >= a else arc[-1] - np.interp(phi, fine, arc)
+    group = np.floor(arc_pose / s.scene_span).astype(np.int64)
     change = np.flatnonzero(np.diff(group)) + 1
     starts = np.concatenate([[0], change, [n]])
     return Plan("scan", n, starts, phi)
@@ -265,6 +266,8 @@ class SceneDraw:
         )
 
     def joint_meta(self) -> dict[str, float]:
+        """The joint's meta columns: ``R, r, theta, t_b`` (a V-groove: R = inf, r = theta = 0,
+        t_b = t). The eccentricity e is not stored (every shipped config draws e = 0)."""
         j = self.joint
         if self.groove == "tjoint":
             return {"R": j.R, "r": j.r, "theta": j.theta, "t_b": j.t_b}

@@ -139,7 +139,10 @@ def tjoint_poses(
     T : ndarray (P, 4, 4)
     meta : dict of str to ndarray (P,)
         ``phi_deg``, ``psi_deg``, ``section``, ``root_width``, ``groove_angle`` and the jitter values
-        ``standoff``, ``tilt``, ``roll``, ``yaw``, ``lateral``.
+        ``standoff``, ``tilt``, ``roll``, ``yaw``, ``lateral``. ``groove_angle`` is φ_g, the bevel's
+        angle from the leg's tangent at the outer saddle point P(φ), not the (narrower) bevel-to-leg
+        angle where the bevel line meets the curved leg (see
+        :class:`~weldgroove.geometry.tjoint.TJointSections`).
     """
     phi = np.atleast_1d(np.asarray(phi, float))
     sec = tjoint_sections(spec, prep, phi, n_bevel=8)

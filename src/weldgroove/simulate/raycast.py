@@ -162,7 +162,8 @@ def cast_fan(caster: SceneCaster, spec: ScannerSpec, T_world_sensor: np.ndarray)
     origins = np.repeat(laser, M, axis=0)
     tri, dist = caster.first_hit(origins, dirs_w.reshape(-1, 3))
     hit = tri >= 0
-    world = origins + dist[:, None] * dirs_w.reshape(-1, 3)
+    with np.errstate(invalid="ignore"):  # a miss (inf) times a zero direction component
+        world = origins + dist[:, None] * dirs_w.reshape(-1, 3)
     world[~hit] = np.nan
     world = world.reshape(P, M, 3)
     sensor = to_sensor(T, world)
