@@ -12,7 +12,7 @@ from weldgroove.model.encoding import EncodingConfig, _bin_layout, encode
 
 def _reference(p: np.ndarray, config: EncodingConfig) -> tuple[np.ndarray, np.ndarray, bool]:
     """The numpy encoding of one profile, step by step: np.add.reduceat sums, np.interp gaps."""
-    valid = ~np.isnan(p).any(axis=1)
+    valid = np.isfinite(p).all(axis=1)  # ±inf is no point (a scanner's "no reflection")
     length = config.length
     x = np.zeros((3, length), np.float32)
     if not valid.any():
@@ -50,7 +50,7 @@ def _profiles(m: int, n: int, seed: int) -> np.ndarray:
         if i % 7 == 1:
             p[: m // 3] = np.nan
         out[i] = p
-    out[0, 3 * m // 8 : m // 2] = np.nan  # a gap between a +inf and a -inf bin
+    out[0, 3 * m // 8 : m // 2] = np.nan  # a gap, widened by a +inf and a -inf point (invalid)
     out[0, 3 * m // 8 - 1, 1] = np.inf
     out[0, m // 2, 1] = -np.inf
     out[-1] = np.nan  # no valid point at all

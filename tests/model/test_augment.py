@@ -84,6 +84,32 @@ def test_cut_stops_short_of_the_outermost_labels(grooves):
     assert np.isnan(q[..., 0]).sum() > np.isnan(p[..., 0]).sum()
 
 
+def test_cut_is_not_led_past_a_label_by_a_point_to_the_side(grooves):
+    # A mirror ghost sits among the groove's points with x a few mm lower: with it beyond the
+    # margin, the cut used to run on to the last such column, past P1.
+    cfg = replace(NO_AUGMENT, p_cut=1.0, cut_margin_mm=3.0)
+    p, lab = grooves[0][:50].copy(), grooves[1][:50]
+    for i in range(50):
+        near = np.flatnonzero(np.abs(p[i, :, 0] - lab[i, 0, 0]) < 0.5)[0]  # P1's column
+        p[i, near + 150, 0] = lab[i, 0, 0] - 10.0  # a point 10 mm to the side, past P1
+    q, _ = augment(p, lab, np.random.default_rng(3), cfg)
+    for i in range(50):
+        d = np.hypot(*(q[i] - lab[i, 0]).T)
+        assert np.nanmin(d) < 0.5, i  # P1 keeps its own points
+
+
+def test_a_ghost_is_a_ghost_when_its_first_column_is_invalid(grooves):
+    cfg = replace(NO_AUGMENT, p_ghosts=1.0, ghost_segments=1)
+    p, lab = grooves[0][:64].copy(), grooves[1][:64]
+    p[:, ::7] = np.nan  # every 7th column invalid: many segments start on one
+    q, _ = augment(p, lab, np.random.default_rng(8), cfg)
+    # A ghost shifts its segment's points; it never invalidates them (it used to make a whole
+    # segment NaN, a gap, when the tilt's pivot column was NaN).
+    np.testing.assert_array_equal(np.isnan(q[..., 0]), np.isnan(p[..., 0]))
+    assert not np.isnan(q[..., 1][~np.isnan(p[..., 1])]).any()
+    assert (np.nanmax(np.abs(q[..., 1] - p[..., 1]), axis=1) >= 1.0).all()
+
+
 def test_noise_ghosts_and_spikes_move_z_only(grooves):
     cfg = replace(NO_AUGMENT, p_noise=1.0, p_ghosts=1.0, p_spikes=1.0, p_jitter=1.0)
     p, lab = grooves[0][:64], grooves[1][:64]

@@ -190,6 +190,15 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
     both = load_training_data(src["path"])
     np.testing.assert_array_equal(both.profiles[300:], p)
     assert both.part_sizes == (300, 100)
+    # Profiles written in falling x are read in rising x, labels as they are.
+    _write(files / "falling.h5", p[:, ::-1], lab)
+    back = load_training_data(files / "falling.h5")
+    np.testing.assert_array_equal(back.profiles, p)
+    np.testing.assert_array_equal(back.labels, lab)
+    assert (
+        back.source["reversed_profiles"] == 100
+        and both.source["files"][1]["reversed_profiles"] == 0
+    )
 
     # A child on the same two files, initialised from a run on the first alone (split seed 2),
     # keeps that file's split and draws the new file's from its own seed.
@@ -281,3 +290,6 @@ def test_resume_to_more_epochs_follows_the_longer_schedule(files):
     assert "--epochs 12" in command and "--resume" in command
     # the whole run, whichever epoch the exported best checkpoint is
     assert training["epochs_run"] == 12 and training["last_log_row"]["epoch"] == 11
+    # and the run's arguments, whichever checkpoint holds the weights (best.pt keeps those of
+    # the leg it was written in: a best epoch before the resume had epochs 6, no resume)
+    assert training["args"]["epochs"] == 12 and training["args"]["resume"] is True

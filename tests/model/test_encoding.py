@@ -118,3 +118,18 @@ def test_gap_filling_is_the_same_for_one_profile_and_for_a_batch(grooves):
     batch, _ = encode(p)
     single = np.concatenate([encode(q)[0] for q in p])
     np.testing.assert_allclose(single, batch, atol=1e-6, rtol=0)
+
+
+def test_infinite_coordinates_are_invalid_points():
+    # +Inf is a scanner's "no reflection" in some exports: an invalid point, not a valid one
+    # that turns the network's input (and output) into NaN.
+    x = np.linspace(-40.0, 40.0, 640)
+    p = np.c_[x, 250.0 + 0.1 * np.abs(x)][None]
+    q = p.copy()
+    q[0, 100:140, 1] = np.inf
+    r = p.copy()
+    r[0, 100:140] = np.nan
+    a, fa = encode(q, EncodingConfig())
+    b, _ = encode(r, EncodingConfig())
+    assert np.isfinite(a).all() and fa.ok.all()
+    np.testing.assert_array_equal(a, b)

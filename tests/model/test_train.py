@@ -191,3 +191,41 @@ def test_init_from_keeps_the_split_of_each_file_the_parent_read(tmp_path, data):
     ckpt = load_checkpoint(tmp_path / "child" / "checkpoint.pt")
     assert ckpt["args"]["split_seed"] == [0, 5]
     assert ckpt["data"]["n_val"] == 80
+
+
+def test_the_split_of_a_file_an_earlier_run_of_the_chain_read_is_kept(tmp_path, data, capsys):
+    # The stage-5 pattern without --split-seed: G on file A (seed 4), P on file B from G (seed
+    # 6), C on A and B from P (seed 8). A keeps G's split, though P never read A: C validates on
+    # no profile G or P trained on (before, A was split by C's own seed 8 and all of C's
+    # validation profiles of A had been G's training profiles).
+    src_a = dict(data.source, labels="geometric", n_in_file_read=400)
+    src_b = {"path": "grooves B", "n_profiles": 400, "n_in_file_read": 400, "labels": "geometric"}
+    file_a = TrainingData(data.profiles, data.labels, "vgroove", NAMES, src_a)
+    file_b = TrainingData(data.profiles, data.labels, "vgroove", NAMES, src_b)
+    both = TrainingData(
+        np.concatenate([data.profiles, data.profiles]),
+        np.concatenate([data.labels, data.labels]),
+        "vgroove",
+        NAMES,
+        {"path": ["synthetic V-grooves", "grooves B"], "n_profiles": 800, "files": [src_a, src_b]},
+        parts=(400, 400),
+    )
+    train(_args(tmp_path, "g", 1, seed=4), data=file_a, progress=False)
+    train(
+        _args(tmp_path, "p", 1, seed=6, init_from=str(tmp_path / "g")), data=file_b, progress=False
+    )
+    train(_args(tmp_path, "c", 1, seed=8, init_from=str(tmp_path / "p")), data=both, progress=False)
+    ckpt = load_checkpoint(tmp_path / "c" / "checkpoint.pt")
+    assert ckpt["args"]["split_seed"] == [4, 6]
+    g_train, _ = split_indices(400, 0.1, 4)
+    _, c_val = split_parts((400, 400), 0.1, [4, 6])
+    assert not set(c_val[c_val < 400]) & set(g_train)
+    assert "no run of its chain trained on" in capsys.readouterr().err
+    # The record travels on: every file of the chain with its split, nearest run first.
+    chain = ckpt["split_ancestry"]
+    assert [(a["path"], a["split_seed"]) for a in chain] == [
+        ("synthetic V-grooves", 4),
+        ("grooves B", 6),
+        ("grooves B", 6),
+        ("synthetic V-grooves", 4),
+    ]

@@ -248,8 +248,9 @@ def augment(
             sign = np.where(rng.random(n) < cfg.p_ghost_behind, 1.0, -1.0)
             off = sign * rng.uniform(*cfg.ghost_offset_mm, n)
             slope = rng.uniform(-cfg.ghost_slope, cfg.ghost_slope, n)
-            first = np.argmax(mask, axis=1)
-            x0 = p[np.arange(n), first, 0]
+            # the tilt's pivot: the segment's first valid column (its first column may be NaN)
+            first = np.where(mask & np.isfinite(p[..., 0]), cols, m).min(axis=1)
+            x0 = p[np.arange(n), np.minimum(first, m - 1), 0]
             rows, cols_ = np.nonzero(mask)
             dz = off[rows] + slope[rows] * (p[rows, cols_, 0] - x0[rows])
             z[rows, cols_] += dz.astype(p.dtype)
@@ -272,19 +273,21 @@ def augment(
         rate = rng.uniform(*cfg.dropout_rate, n) * on
         invalid |= rng.random((n, m), dtype=np.float32) < rate[:, None]
     if cfg.p_cut > 0:
-        # Cut one side of the field up to a column whose x stays cut_margin_mm short of the
-        # outermost label on that side, so every feature point keeps its neighbourhood.
+        # Cut one side of the field short of the first column (from that side) whose x comes
+        # within cut_margin_mm of the outermost label, so every feature point keeps its
+        # neighbourhood. (Not the last column beyond the margin: a mirror ghost a few mm to the
+        # side, among the groove's points, would let the cut run past a label.)
         on = rng.random(n) < cfg.p_cut
         left = rng.random(n) < 0.5
         x = p[..., 0]
         with np.errstate(invalid="ignore"):
             lim_left = lab[..., 0].min(axis=1) - cfg.cut_margin_mm
             lim_right = lab[..., 0].max(axis=1) + cfg.cut_margin_mm
-            allowed_l = np.where(x < lim_left[:, None], cols, -1).max(axis=1)
-            allowed_r = np.where(x > lim_right[:, None], cols, m).min(axis=1)
+            reach_l = np.where(x >= lim_left[:, None], cols, m).min(axis=1)
+            reach_r = np.where(x <= lim_right[:, None], cols, -1).max(axis=1)
         frac = rng.random(n)
-        cut_l = (frac * (allowed_l + 1)).astype(int)  # columns [0, cut_l) go
-        cut_r = m - (frac * (m - allowed_r)).astype(int)  # columns [cut_r, m) go
+        cut_l = (frac * reach_l).astype(int)  # columns [0, cut_l) go, all short of reach_l
+        cut_r = m - (frac * (m - 1 - reach_r)).astype(int)  # columns [cut_r, m) go
         cut = np.where(
             left[:, None], cols[None, :] < cut_l[:, None], cols[None, :] >= cut_r[:, None]
         )

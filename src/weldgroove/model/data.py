@@ -181,6 +181,14 @@ def _load_one(
     profiles = np.asarray(ds.profiles, dtype=np.float32)
     lab = np.asarray(lab, dtype=np.float32)
     good = np.isfinite(lab).all(axis=(1, 2))
+    # Profiles whose x falls along the columns (a dataset written by hand from a scanner mounted
+    # the other way) run in rising x, as the extractor reads them: the encoding bins by column
+    # and the 'cut' augmentation works from the left. The labels keep their order.
+    with np.errstate(invalid="ignore"):
+        dx = np.diff(profiles[..., 0], axis=1)
+        falling = (dx < 0).sum(axis=1) > (dx > 0).sum(axis=1)
+    if falling.any():
+        profiles[falling] = profiles[falling, ::-1]
     attrs = ds.attrs
     source = {
         "path": str(path),
@@ -188,6 +196,7 @@ def _load_one(
         "n_profiles": int(good.sum()),
         "n_in_file_read": len(profiles),
         "dropped_nonfinite_labels": int((~good).sum()),
+        "reversed_profiles": int(falling[good].sum()),
         "points_per_profile": int(profiles.shape[1]),
         "groove_type": ds.groove_type,
         "schema_version": attrs.get("schema_version"),

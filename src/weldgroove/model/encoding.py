@@ -324,7 +324,7 @@ def _encode_rows(p, starts, cols_per_bin, inv_scale, min_valid_bins, x, centre, 
         for j in range(m):
             a = p[i, j, 0]
             b = p[i, j, 1]
-            v = not (math.isnan(a) or math.isnan(b))
+            v = math.isfinite(a) and math.isfinite(b)
             valid[j] = v
             if v:
                 vx[nv] = a

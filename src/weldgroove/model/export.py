@@ -195,7 +195,6 @@ def _export_to(ckpt, run, which, out: Path, data, test_data, test_labels, comman
     opset = export_onnx(model, out, enc.length)
 
     k = int(ckpt["num_points"])
-    args = ckpt["args"]
     last = _last_checkpoint(run, ckpt)  # the whole run: its epochs, wall time, log, commands
     history = last.get("history", [])
     last_args = last["args"]
@@ -217,7 +216,7 @@ def _export_to(ckpt, run, which, out: Path, data, test_data, test_labels, comman
             "command": " && ".join(
                 [last_args.get("command", ""), *last_args.get("resume_commands", [])]
             ),
-            "args": args,
+            "args": last_args,  # the run's (a resumed run's grown epochs), not best.pt's copy
             "data": ckpt["data"],
             "augmentation": ckpt.get("augmentation"),
             "checkpoint": which,

@@ -350,54 +350,73 @@ def _split_seeds(ckpt: dict[str, Any]) -> list[int]:
     return [int(ckpt["args"]["seed"] if saved is None else saved)] * n
 
 
+def split_ancestry(ckpt: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every data file a run and the runs it was initialised from trained on, nearest first:
+    the file's source record with the ``split_seed`` and ``val_fraction`` of its split and the
+    ``run`` that made it. Checkpoints from before this record give their own files only."""
+    saved = ckpt.get("split_ancestry")
+    if saved is not None:
+        return [dict(a) for a in saved]
+    frac = ckpt["args"].get("val_fraction")
+    return [
+        {**f, "split_seed": s, "val_fraction": frac, "run": ckpt["args"].get("out")}
+        for f, s in zip(source_files(ckpt["data"]), _split_seeds(ckpt), strict=True)
+    ]
+
+
 def _default_split_seed(
     args: TrainArgs, parent: dict[str, Any] | None, source: dict[str, Any], console: Any
 ) -> int | list[int]:
-    """The validation split's seed of each file when none was given: the parent's for a file it
-    read whole too (so that the run validates on profiles its parent never trained on), else the
-    run's own ``seed``; warns where part of the validation set may still be the parent's
-    training profiles."""
+    """The validation split's seed of each file when none was given: for a file that a run of
+    the ``--init-from`` chain (the parent, its parent, …) read whole too, that run's split seed
+    (so that this run validates on profiles no run of its chain trained on), else the run's own
+    ``seed``; warns where part of the validation set may still be training profiles of the
+    chain."""
     files = source_files(source)
     if parent is None:
         return args.seed
-    parent_files = source_files(parent["data"])
-    parent_seeds = _split_seeds(parent)
-    seeds, kept, parts = [], [], []
+    chain = split_ancestry(parent)
+    seeds, kept, warnings = [], [], []
     for f in files:
+        name = "" if len(files) == 1 else f" {f.get('path')}"
+        whole = [a for a in chain if _same_read(a, f)]
+        part = [a for a in chain if _same_file(a, f) and not _same_read(a, f)]
         seed = args.seed
-        for pf, ps in zip(parent_files, parent_seeds, strict=True):
-            if _same_read(pf, f):
-                seed = ps
-                kept.append(f"{f.get('path')} (split seed {ps})")
-                break
-            if _same_file(pf, f):
-                parts.append((pf, f))
-                break
+        if whole:
+            seed = int(whole[0]["split_seed"])
+            kept.append(f"{f.get('path')} (split seed {seed})")
+            others = sorted({int(a["split_seed"]) for a in whole} - {seed})
+            if others:
+                warnings.append(
+                    f"runs of {args.init_from}'s chain split this file{name} with other seeds "
+                    f"too ({', '.join(map(str, others))}): part of this run's validation set "
+                    "was trained on"
+                )
+            fracs = {a.get("val_fraction") for a in whole} - {args.val_fraction}
+            if fracs:
+                warnings.append(
+                    f"--val-fraction {args.val_fraction} differs from the chain's "
+                    f"{', '.join(map(str, sorted(fracs, key=str)))}{name}: part of this run's "
+                    "validation set may be profiles the chain trained on"
+                )
+        elif part:
+            warnings.append(
+                f"{part[0].get('run') or args.init_from} was trained on another part of this "
+                f"file{name} ({part[0].get('n_profiles')} profiles, this run "
+                f"{f.get('n_profiles')}): part of this run's validation set may be profiles "
+                "the chain trained on"
+            )
         seeds.append(seed)
-    if kept:
-        if float(parent["args"].get("val_fraction", args.val_fraction)) == args.val_fraction:
-            where = "" if len(files) == 1 else " of " + ", ".join(kept)
-            console.print(
-                f"validation split of {args.init_from} kept{where}"
-                + (f" (split seed {seeds[0]})" if len(files) == 1 else "")
-                + ": this run validates on profiles its parent never trained on",
-                soft_wrap=True,
-            )
-        else:
-            console.print(
-                f"[yellow]warning:[/] --val-fraction {args.val_fraction} differs from the "
-                f"parent's {parent['args'].get('val_fraction')}: part of this run's "
-                "validation set may be profiles the parent trained on",
-                soft_wrap=True,
-            )
-    for pf, f in parts:
+    if kept and not warnings:
+        where = "" if len(files) == 1 else " of " + ", ".join(kept)
         console.print(
-            f"[yellow]warning:[/] {args.init_from} was trained on another part of this file "
-            f"{'' if len(files) == 1 else str(f.get('path')) + ' '}"
-            f"({pf.get('n_profiles')} profiles, this run {f.get('n_profiles')}): part of this "
-            "run's validation set may be profiles the parent trained on",
+            f"validation split of {args.init_from}'s chain kept{where}"
+            + (f" (split seed {seeds[0]})" if len(files) == 1 else "")
+            + ": this run validates on profiles no run of its chain trained on",
             soft_wrap=True,
         )
+    for w in warnings:
+        console.print(f"[yellow]warning:[/] {w}", soft_wrap=True)
     return seeds[0] if len(seeds) == 1 else seeds
 
 
@@ -562,6 +581,15 @@ def train(
         "package_version": __version__,
         "torch_version": str(torch.__version__),
         "parent": lineage if resume_ckpt is None else resume_ckpt.get("parent"),
+        "split_ancestry": (
+            [
+                {**f, "split_seed": sd, "val_fraction": args.val_fraction, "run": str(args.out)}
+                for f, sd in zip(source_files(data.source), seeds, strict=True)
+            ]
+            + (split_ancestry(parent) if parent is not None else [])
+            if resume_ckpt is None
+            else resume_ckpt.get("split_ancestry")
+        ),
     }
     columns = (
         TextColumn("[bold]{task.description}"),
