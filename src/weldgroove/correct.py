@@ -333,7 +333,12 @@ class CorrectionResult:
     last_move_mm : float
         Largest corner movement in the last round (below ``tol_mm`` when converged).
     guard_mm : dict of str to (float, float)
-        Final guard bands of each segment at its first and last corner, mm.
+        Final guard bands of each segment at its first and last corner, mm (an inner segment's
+        capped at ``guard_frac`` of its length).
+    join_mm : dict of str to (float, float)
+        Where the profile joins each segment's fit, measured from its first and last corner, mm,
+        within [``guard_min_mm``, ``guard_max_mm``] and not capped: ``guard_max_mm`` means it never
+        joins within that distance (the status then asks whether the corner is extrapolated).
     corner_gap_mm : ndarray, shape (K,)
         Distance of each corrected point from the nearest valid profile point, mm: how far it was
         extrapolated (under a toe fillet, across a dropout).
@@ -364,6 +369,7 @@ class CorrectionResult:
     apex: bool = False
     last_move_mm: float = float("nan")
     guard_mm: dict[str, tuple[float, float]] = field(default_factory=dict)
+    join_mm: dict[str, tuple[float, float]] = field(default_factory=dict)
     corner_gap_mm: np.ndarray | None = None
     extent: dict[str, float] = field(default_factory=dict)
     apex_gap_mm: float = float("nan")
@@ -1528,7 +1534,13 @@ def _correct_kernel(
             delta = 0.0
             converged = True
             break
-        if not same:
+        if same:
+            # Damped last round: the same assignment (and fits) as then, the corners moved on.
+            # Recorded, so that a cycle spanning this round measures its size from real corners.
+            hist_hash[it] = hist_hash[it - 1]
+            hist_cost[it] = hist_cost[it - 1]
+            hist_cur[it, :, :] = cur
+        else:
             # Limit cycles: the assignment returns to that of an earlier round (a point that
             # enters the bead moves P2, which pushes it out again). Keep the state of the cycle
             # whose fits explain their points best, and stop.
@@ -1707,7 +1719,8 @@ def _correct_kernel(
             i1 = n
         for i in range(max(i0 - 1, 0), min(i1 + 1, n)):
             labels[i] = s
-    # Points at a bounding corner's nearest index: give them the lower segment (set above first).
+    # A corner's nearest point falls in both neighbours' ranges; the later segment, written last,
+    # labels it (the noise test below measures it against both neighbours' fits anyway).
     dist = np.empty(n)
     ss = 0.0
     cnt = 0
@@ -1843,6 +1856,7 @@ def _correct_kernel(
         moved,
         rest,
         extent,
+        np.stack((gsl, gsh), axis=1),
     )
 
 
@@ -2025,6 +2039,7 @@ def _correct_profile(
                 0.0,
                 7,
                 np.full(seg_lo.shape[0], np.nan),
+                np.zeros((seg_lo.shape[0], 2)),
             ),
         )
     out = _correct_kernel(
@@ -2077,6 +2092,7 @@ def _correct_profile(
             out[19],
             out[20],
             out[21],
+            out[22],
         ),
     )
 
@@ -2341,6 +2357,7 @@ def _result(init, groove, out, p: np.ndarray | None = None) -> CorrectionResult:
         _moved,
         _rest,
         extent,
+        joins,
     ) = out
     segs = groove.segment_names
     rejected = reason != 0
@@ -2373,6 +2390,7 @@ def _result(init, groove, out, p: np.ndarray | None = None) -> CorrectionResult:
         apex=bool(apex),
         last_move_mm=float(last_move),
         guard_mm={s: (g[0], g[1]) for s, g in zip(segs, guard_rows, strict=True)},
+        join_mm={s: (g[0], g[1]) for s, g in zip(segs, joins.tolist(), strict=True)},
         corner_gap_mm=gaps,
         extent=dict(zip(segs, extent.tolist(), strict=True)),
         apex_gap_mm=apex_gap,

@@ -444,6 +444,8 @@ def _bead_sagitta(corr: CorrectionResult, groove: GrooveType) -> float | None:
         # Within rounding of zero (or not finite): take the sign numpy's dot product gives (BLAS
         # may fuse the multiply-add), as the numpy form of this test always did.
         dot = float(np.array([dx, dz]) @ np.array([nx, nz]))
+    if abs(dot) > e + 1e-6:
+        e = abs(dot)  # P3 on the major arc (the bead's points lie there): its bulge, r + …
     return -e if dot > 0 else e
 
 
@@ -540,7 +542,8 @@ def decide_status(
     b = seg.index("bead")
     shift = corr.shift_mm.tolist()
     for s, end in ((seg[b - 1], 1), (seg[b + 1], 0)):
-        g = corr.guard_mm.get(s, (0.0, 0.0))[end]
+        # where the side joins its fit, not its guard band (capped on short sides below 3 mm)
+        g = corr.join_mm.get(s, (0.0, 0.0))[end]
         if g >= g_max and not corr.apex:
             k = groove.inner[0] if end == 1 else groove.inner[1]
             moved = shift[k]

@@ -434,11 +434,12 @@ def test_an_extrapolated_corner_must_agree_with_the_network(groove):
     from the network's estimate."""
     corr, judge = _judge(groove)
     g_max = ExtractorParams().correction.guard_max_mm
-    guards = {**corr.guard_mm, "bevel": (corr.guard_mm["bevel"][0], g_max)}
+    # where the bevel joins its fit (join_mm), not its guard band, which is capped on short sides
+    joins = {**corr.join_mm, "bevel": (corr.join_mm["bevel"][0], g_max)}
     for offset, want in ((0.6, Status.OK), (1.4, Status.LOW_CONFIDENCE)):
         initial = corr.points.copy()
         initial[1, 0] += offset
-        status, msg = judge(guard_mm=guards, initial=initial)
+        status, msg = judge(join_mm=joins, initial=initial)
         assert status is want, (offset, msg)
     assert "P2" in msg and "not confirmed" in msg
 
@@ -527,3 +528,25 @@ def test_a_profile_in_other_units_gets_a_status_that_says_so(groove, oracle):
     for res in (fx(p * 1e3), fx.batch([p * 1e3])[0]):
         assert res.status is Status.TOO_FEW_POINTS and "µm?" in res.message
     assert "metres" not in fx(np.c_[np.linspace(0, 1, 640), np.zeros(640)] * 100).message
+
+
+def test_bead_sagitta_of_a_major_arc_is_its_bulge():
+    """A bead circle of r = 1.5 mm through P2 and P4 1.1 mm below its centre: P3 (the arc's
+    midpoint on the bead's side) bulges r + 1.1 = 2.6 mm over the chord, not the minor arc's
+    r - 1.1 = 0.4 mm, and that is what the sagitta limit (2.5 mm) must see."""
+    from types import SimpleNamespace
+
+    from weldgroove.extract import _bead_sagitta
+    from weldgroove.grooves import get_groove
+
+    g = get_groove("tjoint")
+    r, c = 1.5, np.array([0.0, 250.0])
+    half = np.sqrt(r**2 - 1.1**2)
+    p2, p4 = c + np.array([-half, 1.1]), c + np.array([half, 1.1])
+    models = np.full((4, 5), -1.0)
+    models[g.segment_names.index("bead")] = [1.0, c[0], c[1], r, 0.0]
+    # the major arc (bulging towards the sensor, -z), then the minor one
+    for p3, want in ((c + np.array([0, -r]), 2.6), (c + np.array([0, r]), 0.4)):
+        pts = np.array([[-10.0, 240.0], p2, p3, p4, [10.0, 240.0]])
+        corr = SimpleNamespace(models=models, apex=False, points=pts)
+        assert abs(_bead_sagitta(corr, g)) == pytest.approx(want, abs=1e-9)

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from weldgroove.cli import app
 from weldgroove.evaluate.metrics import method_metrics
-from weldgroove.extract import FeatureExtractor
+from weldgroove.extract import ExtractorParams, FeatureExtractor
 from weldgroove.features import Status
 from weldgroove.io.dataset import load_dataset
 from weldgroove.model.runtime import shipped_models
@@ -256,3 +256,62 @@ def test_isolated_far_points_are_noise_before_the_network_sees_them(simulated):
     assert abs(inner(res) - inner(clean)) < 0.02
     assert inner(unfiltered) > 1.0
     assert sum(r.ok for r in unfiltered) < sum(r.ok for r in res) / 2
+
+
+def test_a_side_that_never_joins_its_fit_is_reported_uncapped(simulated):
+    """P2 started 1.3 mm along x: on many of these bevels (shorter than 20 mm) the profile does
+    not join the bevel's fit within guard_max_mm (3 mm) of P2. join_mm reports that; guard_mm,
+    capped at guard_frac (0.15) of the bevel's length, cannot reach 3 mm there, and the status
+    rule "does not join … the corner is extrapolated" used to read it and never fire."""
+    from weldgroove.correct import correct_corners
+    from weldgroove.extract import decide_status
+    from weldgroove.grooves import get_groove
+
+    _, ds = simulated
+    groove, prm = get_groove("tjoint"), ExtractorParams()
+    hits = fired = 0
+    for i in range(len(ds.profiles)):
+        p = np.asarray(ds.profiles[i], float)
+        start = np.asarray(ds.features[i], float).copy()
+        start[1, 0] += 1.3
+        c = correct_corners(p, start, groove)
+        joined, guard = c.join_mm["bevel"][1], c.guard_mm["bevel"][1]
+        assert joined >= guard - 1e-12  # the guard band is the join distance, capped
+        if joined >= prm.correction.guard_max_mm > guard:
+            hits += 1
+            status, msg = decide_status(c, groove, int(np.isfinite(p[:, 0]).sum()), prm, "cnn")
+            assert status is not Status.OK
+            fired += "does not join its fit" in msg
+    # measured: 13 of the 60 profiles, the rule's message on 10 (a coverage rule came first on 3)
+    assert hits >= 8 and fired >= 5
+
+
+@pytest.fixture(scope="module")
+def simulated_v(tmp_path_factory):
+    out = tmp_path_factory.mktemp("simv") / "v.h5"
+    res = CliRunner().invoke(
+        app,
+        [
+            *("simulate", "--groove", "vgroove", "--n", "60", "--distribution", "test"),
+            *("--seed", "4343", "--out", str(out)),
+        ],
+    )
+    assert res.exit_code == 0, res.output[-2000:]
+    return load_dataset(out)
+
+
+def test_limit_cycles_measure_their_size_from_real_corners(simulated_v):
+    """Starts up to several mm off: when a cycle spanned a damped round with an unchanged
+    assignment, its size was measured from corners never written ((0, 0): 278.7 mm on one of
+    these 600 runs); it is the corners' movement, at most damping step × rounds (10 mm)."""
+    from weldgroove.correct import correct_corners
+
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(10):
+        for i in range(len(simulated_v.profiles)):
+            start = np.asarray(simulated_v.features[i], float) + rng.normal(0, 2.5, (5, 2))
+            c = correct_corners(np.asarray(simulated_v.profiles[i], float), start, "vgroove")
+            if np.isfinite(c.last_move_mm):
+                worst = max(worst, c.last_move_mm)
+    assert worst <= 10.0  # measured: 2.0
