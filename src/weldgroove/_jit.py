@@ -79,12 +79,20 @@ def _compile(func: Callable[..., Any], options: dict[str, Any]) -> Any:
         f"directory; caching in {path}. Set NUMBA_CACHE_DIR to a writable directory that "
         f"outlives a reboot.",
     )
-    saved = config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES
-    config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES = path, "UserProvidedCacheLocator"
+    # numba >= 0.62 may be told which locators to try (NUMBA_CACHE_LOCATOR_CLASSES); older ones
+    # always try the user-provided CACHE_DIR first.
+    has_classes = hasattr(config, "CACHE_LOCATOR_CLASSES")
+    saved_dir = config.CACHE_DIR
+    saved_classes = getattr(config, "CACHE_LOCATOR_CLASSES", None)
+    config.CACHE_DIR = path
+    if has_classes:
+        config.CACHE_LOCATOR_CLASSES = "UserProvidedCacheLocator"
     try:
         return numba.njit(**options)(func)
     finally:
-        config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES = saved
+        config.CACHE_DIR = saved_dir
+        if has_classes:
+            config.CACHE_LOCATOR_CLASSES = saved_classes
 
 
 def njit(*args: Any, **options: Any) -> Any:

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ._jit import njit
-from ._validate import check_number
+from ._validate import check_number, store_int
 from .grooves import GrooveType, get_groove
 
 __all__ = [
@@ -189,11 +189,18 @@ class CorrectionParams:
 
     def __post_init__(self) -> None:
         own = "CorrectionParams"
-        check_number(own, "max_iter", self.max_iter, ge=1, le=1000, integer=True)
+        check_number(own, "max_iter", self.max_iter, ge=1, integer=True)
         check_number(own, "min_segment_points", self.min_segment_points, ge=3, integer=True)
         check_number(
-            own, "outer_max_points", self.outer_max_points, ge=self.min_segment_points, integer=True
+            own,
+            "outer_max_points",
+            self.outer_max_points,
+            ge=self.min_segment_points,
+            integer=True,
+            ref="min_segment_points",
         )
+        for name in ("max_iter", "min_segment_points", "outer_max_points"):
+            store_int(self, name)
         if self.curve not in ("auto", "line"):
             raise ValueError(f"CorrectionParams.curve must be 'auto' or 'line', got {self.curve!r}")
         for name in (
@@ -223,12 +230,16 @@ class CorrectionParams:
             "outer_reach_mm",
         ):
             check_number(own, name, getattr(self, name), ge=0)
-        check_number(own, "max_radius_mm", self.max_radius_mm, gt=self.min_radius_mm)
-        check_number(own, "guard_max_mm", self.guard_max_mm, ge=self.guard_min_mm)
+        check_number(
+            own, "max_radius_mm", self.max_radius_mm, gt=self.min_radius_mm, ref="min_radius_mm"
+        )
+        check_number(
+            own, "guard_max_mm", self.guard_max_mm, ge=self.guard_min_mm, ref="guard_min_mm"
+        )
         check_number(own, "guard_frac", self.guard_frac, gt=0, lt=0.5)
         check_number(own, "min_sin", self.min_sin, ge=0, lt=1)
         # A step no larger than the convergence tolerance "converges" where it started.
-        check_number(own, "step_mm", self.step_mm, gt=self.tol_mm)
+        check_number(own, "step_mm", self.step_mm, gt=self.tol_mm, ref="tol_mm")
         check_number(own, "behind_mm", self.behind_mm, gt=0, inf_ok=True)
         # The kernel's parameter vector, built once per (frozen) instance: not a field, so
         # equality, hashing and dataclasses.replace() are unaffected.
@@ -336,9 +347,11 @@ class CorrectionResult:
         Final guard bands of each segment at its first and last corner, mm (an inner segment's
         capped at ``guard_frac`` of its length).
     join_mm : dict of str to (float, float)
-        Where the profile joins each segment's fit, measured from its first and last corner, mm,
-        within [``guard_min_mm``, ``guard_max_mm``] and not capped: ``guard_max_mm`` means it never
-        joins within that distance (the status then asks whether the corner is extrapolated).
+        Where the profile joins each segment's final fit, measured from its first and last
+        corner, mm: the first of three consecutive points within max(``guard_k`` · rms,
+        ``guard_floor_mm``) of the fit. ``guard_max_mm`` means it does not join within that
+        distance (the status then asks whether the corner is extrapolated); NaN where the segment
+        has no such corner, no fit, or no points near it.
     corner_gap_mm : ndarray, shape (K,)
         Distance of each corrected point from the nearest valid profile point, mm: how far it was
         extrapolated (under a toe fillet, across a dropout).
@@ -1696,6 +1709,23 @@ def _correct_kernel(
     idx = np.empty(K, np.int64)
     dmin = np.empty(K)
     _nearest_all(x, z, n, cur, idx, dmin)
+    # Where each segment's final fit joins the profile, walking from each of its corners (the
+    # status asks whether a side reaches its corner at all): the first of three consecutive
+    # points within max(guard_k · rms, guard_floor_mm) of the fit; guard_max_mm if none within
+    # it; −1 without a fit or points there.
+    joins = np.full((S, 2), -1.0)
+    for s in range(S):
+        if models[s, 0] < 0.0:
+            continue
+        thr = max(prm[22] * rms[s], prm[23])
+        for end in range(2):
+            k = seg_lo[s] if end == 0 else seg_hi[s]
+            if k < 0:
+                continue
+            step = 1 if end == 0 else -1
+            joins[s, end] = _join_distance(
+                x, z, n, idx[k] + step, step, cur[k, 0], cur[k, 1], models[s], thr, prm[21]
+            )
     if rest == 0:
         for k in range(K):
             if dmin[k] > snap:
@@ -1856,7 +1886,7 @@ def _correct_kernel(
         moved,
         rest,
         extent,
-        np.stack((gsl, gsh), axis=1),
+        joins,
     )
 
 
@@ -2390,7 +2420,10 @@ def _result(init, groove, out, p: np.ndarray | None = None) -> CorrectionResult:
         apex=bool(apex),
         last_move_mm=float(last_move),
         guard_mm={s: (g[0], g[1]) for s, g in zip(segs, guard_rows, strict=True)},
-        join_mm={s: (g[0], g[1]) for s, g in zip(segs, joins.tolist(), strict=True)},
+        join_mm={
+            s: (g[0] if g[0] >= 0.0 else math.nan, g[1] if g[1] >= 0.0 else math.nan)
+            for s, g in zip(segs, joins.tolist(), strict=True)
+        },
         corner_gap_mm=gaps,
         extent=dict(zip(segs, extent.tolist(), strict=True)),
         apex_gap_mm=apex_gap,

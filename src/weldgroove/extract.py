@@ -43,7 +43,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from ._jit import njit
-from ._validate import check_number
+from ._validate import check_number, store_int
 from .correct import (
     CorrectionParams,
     CorrectionResult,
@@ -224,6 +224,7 @@ class ExtractorParams:
                 f"{type(self.correction).__name__}"
             )
         check_number(own, "min_valid_points", self.min_valid_points, ge=3, integer=True)
+        store_int(self, "min_valid_points")
         for name in (
             "max_abs_mm",
             "flat_tol_mm",
@@ -542,7 +543,7 @@ def decide_status(
     b = seg.index("bead")
     shift = corr.shift_mm.tolist()
     for s, end in ((seg[b - 1], 1), (seg[b + 1], 0)):
-        # where the side joins its fit, not its guard band (capped on short sides below 3 mm)
+        # where the side's final fit joins the profile, not its guard band (capped on short sides)
         g = corr.join_mm.get(s, (0.0, 0.0))[end]
         if g >= g_max and not corr.apex:
             k = groove.inner[0] if end == 1 else groove.inner[1]

@@ -101,3 +101,10 @@ def test_bench_refuses_a_json_directory_before_timing(tmp_path):
         app, ["bench", "--data", str(tmp_path / "missing.h5"), "--json", str(tmp_path)]
     )
     assert r.exit_code == 2 and "is a directory" in r.output and "missing.h5" not in r.output
+
+
+def test_bench_without_data_simulates_the_models_groove_type():
+    # It simulated T-joints whatever the model, and then refused them for the V-groove model.
+    r = runner.invoke(app, ["bench", "--model", "vgroove-v1", "--n", "5", "--no-ransac"])
+    assert r.exit_code == 0, r.output
+    assert "simulate vgroove test profiles" in r.output and "extract" in r.output

@@ -331,3 +331,8 @@ def test_settings_at_their_limits_are_accepted():
     p = CorrectionParams(behind_mm=math.inf, open_root_mm=0.0, apex_mm=0.0, curve_f=0.0)
     assert p.behind_mm == math.inf
     assert CorrectionParams(max_iter=np.int64(3)).max_iter == 3  # numpy integers are integers
+    # whole floats (from a YAML or JSON file) are integers too, stored as int
+    p = CorrectionParams(min_segment_points=6.0, outer_max_points=80.0)
+    assert type(p.min_segment_points) is int and p.outer_max_points == 80
+    with pytest.raises(ValueError, match=r"step_mm must be finite and > 0.001 \(tol_mm\)"):
+        CorrectionParams(step_mm=0.001)

@@ -259,31 +259,37 @@ def test_isolated_far_points_are_noise_before_the_network_sees_them(simulated):
 
 
 def test_a_side_that_never_joins_its_fit_is_reported_uncapped(simulated):
-    """P2 started 1.3 mm along x: on many of these bevels (shorter than 20 mm) the profile does
-    not join the bevel's fit within guard_max_mm (3 mm) of P2. join_mm reports that; guard_mm,
-    capped at guard_frac (0.15) of the bevel's length, cannot reach 3 mm there, and the status
-    rule "does not join … the corner is extrapolated" used to read it and never fire."""
+    """P2 started 1.3 mm along x: on many of these bevels (shorter than 20 mm) the final bevel
+    fit does not join the profile within guard_max_mm (3 mm) of P2. join_mm reports that;
+    guard_mm, capped at guard_frac (0.15) of the bevel's length, cannot reach 3 mm there, and
+    the status rule "does not join … the corner is extrapolated" used to read it and never
+    fire. Where the bevel does join, the rule stays silent."""
     from weldgroove.correct import correct_corners
     from weldgroove.extract import decide_status
     from weldgroove.grooves import get_groove
 
     _, ds = simulated
     groove, prm = get_groove("tjoint"), ExtractorParams()
-    hits = fired = 0
+    g_max = prm.correction.guard_max_mm
+    hits = fired = hidden = 0
     for i in range(len(ds.profiles)):
         p = np.asarray(ds.profiles[i], float)
         start = np.asarray(ds.features[i], float).copy()
         start[1, 0] += 1.3
         c = correct_corners(p, start, groove)
         joined, guard = c.join_mm["bevel"][1], c.guard_mm["bevel"][1]
-        assert joined >= guard - 1e-12  # the guard band is the join distance, capped
-        if joined >= prm.correction.guard_max_mm > guard:
+        status, msg = decide_status(c, groove, int(np.isfinite(p[:, 0]).sum()), prm, "cnn")
+        if joined >= g_max:
             hits += 1
-            status, msg = decide_status(c, groove, int(np.isfinite(p[:, 0]).sum()), prm, "cnn")
-            assert status is not Status.OK
+            hidden += guard < g_max  # capped: the old rule could not see these
+            if c.shift_mm[1] > prm.max_extrapolated_shift_mm and not c.apex:
+                assert status is not Status.OK
             fired += "does not join its fit" in msg
-    # measured: 13 of the 60 profiles, the rule's message on 10 (a coverage rule came first on 3)
-    assert hits >= 8 and fired >= 5
+        else:
+            assert "does not join its fit" not in msg
+    # measured: 29 of the 60 profiles, 13 of them with a guard band capped below 3 mm, the rule's
+    # message on 21 (a coverage rule came first on the others)
+    assert hits >= 15 and hidden >= 8 and fired >= 10
 
 
 @pytest.fixture(scope="module")

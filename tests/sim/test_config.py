@@ -32,7 +32,7 @@ def test_every_shipped_config_passes(distribution, config, groove):
         # geometry
         ({"tjoint": {"beta": [0.3, 0.97]}}, "tjoint.beta", r"fold margin -0\.51.*beta <= 0\.934"),
         ({"tjoint": {"brace_wall": [12, 80]}}, "tjoint.beta", "fold margin"),
-        ({"tjoint": {"leg_diameter": [300, 2000]}}, "tjoint.leg_diameter", r"must be >= 520"),
+        ({"tjoint": {"leg_diameter": [0, 2000]}}, "tjoint.leg_diameter", r"must be > 0"),
         ({"tjoint": {"min_wall_angle": [20, 50]}}, "tjoint.min_wall_angle", r"\[0, 45\.00\]"),
         ({"tjoint": {"eccentricity": [0, 2]}}, "tjoint.eccentricity", r"\[-1, 1\]"),
         ({"tjoint": {"eccentricity": [-1, 1]}}, "tjoint.eccentricity", r"0\.50 without it"),
@@ -41,8 +41,7 @@ def test_every_shipped_config_passes(distribution, config, groove):
         ({"tjoint": {"waviness_amplitude": [0, 2]}}, "tjoint.waviness_amplitude", r"\[0, 0\.955\]"),
         ({"tjoint": {"phi": [0, float("inf")]}}, "tjoint.phi", "finite"),
         ({"vgroove": {"bevel_angle": [20, 80]}}, "vgroove.bevel_angle", r"\[5, 70\]"),
-        ({"vgroove": {"bevel_asymmetry": [-40, 40]}}, "vgroove.bevel_asymmetry", "[5, 70]"),
-        ({"vgroove": {"misalignment": [-5, 5]}}, "vgroove.misalignment", "at most 2.4 mm"),
+        ({"vgroove": {"misalignment": [-5, 5]}}, "vgroove.misalignment", "at most 3 mm"),
         (
             {"vgroove": {"bead_width_margin": [0.2, 5]}},
             "vgroove.bead_width_margin",
@@ -111,3 +110,19 @@ def test_cli_refuses_a_bad_config_in_one_line_and_writes_nothing(tmp_path):
         assert res.exit_code == 2, res.output
         assert len(lines) == 1 and lines[0].startswith(f"error: config key {key!r}"), res.output
         assert not out.exists() and not (tmp_path / "x.h5.parts").exists()
+
+
+@pytest.mark.parametrize(
+    "over",
+    [
+        # standard pipe legs (406, 457, 508 mm); beta up to 0.9 folds there (refused, above)
+        {"tjoint": {"leg_diameter": [400, 400], "beta": [0.3, 0.85]}},
+        {"tjoint": {"leg_diameter": [500, 800]}},
+        {"vgroove": {"misalignment": [-3, 3]}},  # within 0.5 (t - c) = 3 mm at t = 8, c = 2
+        {"vgroove": {"bevel_angle": [5, 30]}},  # each plate's bevel clipped to [5, 70] degrees
+        {"vgroove": {"bevel_angle": [30, 70]}},
+    ],
+)
+def test_plausible_configs_are_accepted(over):
+    """Values the sampler and the geometry handle exactly are not refused."""
+    load_config("train", overrides=over)

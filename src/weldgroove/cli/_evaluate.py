@@ -21,13 +21,14 @@ def _simulate(
     scan: str | None,
     label: str,
     distribution: str = "test",
+    groove: str = "tjoint",
 ) -> Path:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from ..simulate.config import load_config
     from ..simulate.generate import generate_dataset
 
-    cfg = load_config(distribution)
+    cfg = load_config(distribution, overrides={"groove": groove})
     with Progress(
         "[progress.description]{task.description}",
         BarColumn(),
@@ -95,9 +96,17 @@ def bench(
             if not os.access(json_out.parent, os.W_OK):
                 raise UserError(f"--json {json_out}: cannot write into {json_out.parent}")
         with tempfile.TemporaryDirectory() as tmp:
-            path = data or _simulate(
-                Path(tmp) / "bench.h5", n, seed, 1, None, "simulate test profiles"
-            )
+            if data is None:  # profiles of the model's own groove type
+                from ..model.runtime import OnnxGrooveModel
+
+                try:
+                    groove = OnnxGrooveModel.load(model, warmup=0).groove_type
+                except ModelError as exc:
+                    raise UserError(str(exc)) from None
+                label = f"simulate {groove} test profiles"
+                path = _simulate(Path(tmp) / "bench.h5", n, seed, 1, None, label, groove=groove)
+            else:
+                path = data
             try:
                 ds = load_dataset(path)
             except DatasetError as exc:

@@ -149,12 +149,9 @@ class TJointDistribution(_Model):
     INF: ClassVar[float] = math.inf
     #: Allowed range of each key: (low, high, why); ``("(", x)`` / ``(x, ")")`` are open ends.
     BOUNDS: ClassVar[dict[str, tuple]] = {
-        "leg_diameter": (
-            520.0,
-            INF,
-            "mm; the leg is meshed 260 mm across the seam, which stays on the leg's "
-            "upper half only for 2R >= 520 mm",
-        ),
+        # (A leg under 520 mm is meshed past its equator, 260 mm across the seam; that part is
+        # flat and never in view: 0 of 150,000 leg hits off the cylinder at 300-400 mm.)
+        "leg_diameter": (("(", 0.0), INF, "mm"),
         "beta": (("(", 0.0), (1.0, ")"), "r/R (its top is limited further by the brace wall)"),
         "theta": (15.0, 90.0, "TJointSpec's brace angle, degrees"),
         "brace_wall": (("(", 0.0), INF, "t_b, mm (drawn values above 0.45 r are cut to it)"),
@@ -284,20 +281,20 @@ class VGrooveDistribution(_Model):
 
     @model_validator(mode="after")
     def _grooves_buildable(self):
-        half = 0.5 * max(abs(a) for a in self.bevel_asymmetry)
-        lo, hi = self.bevel_angle[0] - half, self.bevel_angle[1] + half
-        if lo < 5.0 or hi > 70.0:
-            raise _KeyError(
-                "bevel_asymmetry", self.bevel_asymmetry,
-                f"each plate's bevel, bevel_angle -/+ half the asymmetry, must stay in [5, 70] "
-                f"degrees (VGrooveSpec); these give {lo:g} to {hi:g}",
-            )  # fmt: skip
+        # Each plate's bevel, bevel_angle ∓ half the asymmetry, is clipped to VGrooveSpec's
+        # [5, 70]° by the sampler; bevel_angle itself is checked against that range above.
+        # The sampler clips m to half the wall below the root face, 0.5 (t - c) with
+        # c = min(root_face, 0.4 t); a range beyond that for the thinnest plate and the largest
+        # root face would be clipped silently.
+        t0 = self.thickness[0]
+        lim = 0.5 * (t0 - min(self.root_face[1], 0.4 * t0))
         m = max(abs(v) for v in self.misalignment)
-        if m > 0.3 * self.thickness[0]:
+        if m > lim:
             raise _KeyError(
                 "misalignment", self.misalignment,
-                f"|m| must be at most {0.3 * self.thickness[0]:g} mm, half the thinnest plate's "
-                f"wall below its root face (0.5 x 0.6 t at t = {self.thickness[0]:g} mm)",
+                f"|m| must be at most {lim:.3g} mm, half the thinnest plate's wall below its "
+                f"largest root face (0.5 x ({t0:g} - {min(self.root_face[1], 0.4 * t0):g}) mm): "
+                "larger offsets are clipped to it",
             )  # fmt: skip
         return self
 
