@@ -168,9 +168,9 @@ def test_split_of_stacked_files_is_each_files_own_split():
         split_parts((300, 100), 0.1, [2])
 
 
-def test_init_from_keeps_the_split_of_each_file_the_parent_read(tmp_path, data):
-    # Parent on file A (seed 0); child on A and B (seed 5): A keeps split seed 0, B gets 5, and
-    # A's validation profiles are the parent's.
+def _files_a_and_b(data):
+    """Two one-file sources (the fixture's file A, a file B with the same profiles) and the two
+    stacked, as ``--data A --data B`` reads them."""
     src_a = dict(data.source, labels="geometric", n_in_file_read=400)
     src_b = {"path": "grooves B", "n_profiles": 400, "n_in_file_read": 400, "labels": "geometric"}
     stacked = TrainingData(
@@ -181,6 +181,13 @@ def test_init_from_keeps_the_split_of_each_file_the_parent_read(tmp_path, data):
         {"path": ["synthetic V-grooves", "grooves B"], "n_profiles": 800, "files": [src_a, src_b]},
         parts=(400, 400),
     )
+    return src_a, src_b, stacked
+
+
+def test_init_from_keeps_the_split_of_each_file_the_parent_read(tmp_path, data):
+    # Parent on file A (seed 0); child on A and B (seed 5): A keeps split seed 0, B gets 5, and
+    # A's validation profiles are the parent's.
+    src_a, _, stacked = _files_a_and_b(data)
     parent_a = TrainingData(data.profiles, data.labels, "vgroove", NAMES, src_a)
     train(_args(tmp_path, "parent-a", 1, seed=0), data=parent_a, progress=False)
     train(
@@ -198,18 +205,9 @@ def test_the_split_of_a_file_an_earlier_run_of_the_chain_read_is_kept(tmp_path, 
     # 6), C on A and B from P (seed 8). A keeps G's split, though P never read A: C validates on
     # no profile G or P trained on (before, A was split by C's own seed 8 and all of C's
     # validation profiles of A had been G's training profiles).
-    src_a = dict(data.source, labels="geometric", n_in_file_read=400)
-    src_b = {"path": "grooves B", "n_profiles": 400, "n_in_file_read": 400, "labels": "geometric"}
+    src_a, src_b, both = _files_a_and_b(data)
     file_a = TrainingData(data.profiles, data.labels, "vgroove", NAMES, src_a)
     file_b = TrainingData(data.profiles, data.labels, "vgroove", NAMES, src_b)
-    both = TrainingData(
-        np.concatenate([data.profiles, data.profiles]),
-        np.concatenate([data.labels, data.labels]),
-        "vgroove",
-        NAMES,
-        {"path": ["synthetic V-grooves", "grooves B"], "n_profiles": 800, "files": [src_a, src_b]},
-        parts=(400, 400),
-    )
     train(_args(tmp_path, "g", 1, seed=4), data=file_a, progress=False)
     train(
         _args(tmp_path, "p", 1, seed=6, init_from=str(tmp_path / "g")), data=file_b, progress=False

@@ -110,16 +110,23 @@ def _check_bounds(v, bounds):
     return v
 
 
-def _bounded(cls, v, info: ValidationInfo):
-    if isinstance(v, tuple) and len(v) == 2:
-        _check_range(v)
-    elif isinstance(v, float) and not math.isfinite(v):
-        raise ValueError(f"{v} is not a finite number")
-    b = cls.BOUNDS.get(info.field_name)
-    return _check_bounds(v, b) if b is not None else v
+class _Bounded(_Model):
+    """A model whose ranges are finite, ordered and inside the class's ``BOUNDS``."""
+
+    BOUNDS: ClassVar[dict[str, tuple]] = {}
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _ranges_ok(cls, v, info: ValidationInfo):
+        if isinstance(v, tuple) and len(v) == 2:
+            _check_range(v)
+        elif isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"{v} is not a finite number")
+        b = cls.BOUNDS.get(info.field_name)
+        return _check_bounds(v, b) if b is not None else v
 
 
-class TJointDistribution(_Model):
+class TJointDistribution(_Bounded):
     """Distribution of T/Y joints and their groove preparation (mm, degrees)."""
 
     leg_diameter: Range = Field((600.0, 2000.0), description="leg outer diameter 2R")
@@ -169,11 +176,6 @@ class TJointDistribution(_Model):
         "waviness_wavelength": (("(", 0.0), INF, "mm"),
         "waviness_seam_wavelength": (("(", 0.0), INF, "mm"),
     }
-
-    @field_validator("*", mode="after")
-    @classmethod
-    def _ranges_ok(cls, v, info: ValidationInfo):
-        return _bounded(cls, v, info)
 
     @model_validator(mode="after")
     def _joints_buildable(self):
@@ -244,7 +246,7 @@ class TJointDistribution(_Model):
         return self
 
 
-class VGrooveDistribution(_Model):
+class VGrooveDistribution(_Bounded):
     """Distribution of V-groove butt joints (mm, degrees)."""
 
     thickness: Range = Field((8.0, 30.0), description="plate thickness t")
@@ -274,11 +276,6 @@ class VGrooveDistribution(_Model):
         "min_toe_angle": (0.0, (180.0, ")"), "degrees"),
     }  # fmt: skip
 
-    @field_validator("*", mode="after")
-    @classmethod
-    def _ranges_ok(cls, v, info: ValidationInfo):
-        return _bounded(cls, v, info)
-
     @model_validator(mode="after")
     def _grooves_buildable(self):
         # Each plate's bevel, bevel_angle ∓ half the asymmetry, is clipped to VGrooveSpec's
@@ -299,7 +296,7 @@ class VGrooveDistribution(_Model):
         return self
 
 
-class JitterConfig(_Model):
+class JitterConfig(_Bounded):
     """Pose jitter half-widths (see :class:`weldgroove.simulate.plan.PoseJitter`).
 
     The bounds that depend on the scanner and the patch (standoff, lateral, tilt and yaw) are
@@ -320,13 +317,8 @@ class JitterConfig(_Model):
         "yaw": (0.0, (90.0, ")"), "degrees"),
     }  # fmt: skip
 
-    @field_validator("*", mode="after")
-    @classmethod
-    def _bounds_ok(cls, v, info: ValidationInfo):
-        return _bounded(cls, v, info)
 
-
-class MaterialJitter(_Model):
+class MaterialJitter(_Bounded):
     """Per-scene multiplicative ranges applied to every surface's material."""
 
     albedo: Range = Field((0.7, 1.3))
@@ -337,11 +329,6 @@ class MaterialJitter(_Model):
         k: (0.0, math.inf, "a factor on the material's value")
         for k in ("albedo", "specular", "roughness")
     }
-
-    @field_validator("*", mode="after")
-    @classmethod
-    def _ranges_ok(cls, v, info: ValidationInfo):
-        return _bounded(cls, v, info)
 
 
 class ScanPlanConfig(_Model):
