@@ -54,6 +54,7 @@ def test_every_shipped_config_passes(distribution, config, groove):
         ),
         # scanner and poses
         ({"jitter": {"roll": 40}}, "jitter.roll", r"\[0, 30\]"),
+        ({"scanner": {"z_min": "abc"}}, "scanner.z_min", "must be a number"),
         ({"jitter": {"yaw": 40}}, "jitter.yaw", "along the seam exceeds"),
         ({"jitter": {"standoff": 130}}, "jitter.standoff", "below 125 mm"),
         ({"jitter": {"lateral": 60}}, "jitter.lateral", r"at most 50\.6 mm"),

@@ -413,6 +413,12 @@ class GeneratorConfig(_Model):
     @model_validator(mode="after")
     def _fits_scanner_and_patch(self):
         # the scanner itself, the materials and the noise ranges, as the scenes will use them
+        defaults = ScannerSpec()
+        for key, value in self.scanner.items():
+            want = getattr(defaults, key, None)
+            if isinstance(want, (int, float)) and not isinstance(want, bool):
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise _KeyError(f"scanner.{key}", value, "must be a number")
         try:
             spec = ScannerSpec(**self.scanner)
         except (TypeError, ValueError) as exc:
