@@ -259,7 +259,8 @@ def _check_fold(spec: TJointSpec, root_gap: float) -> None:
         f"joint R={spec.R:g}, r={spec.r:g}, t_b={spec.t_b:g}, e={spec.e:g}{gap} cannot be "
         f"simulated: beta = {spec.beta:.3f} is too close to 1 for this wall; near the saddle the "
         f"groove root lies {-s_b:.1f} mm from the outer saddle curve, whose radius of curvature "
-        f"there is {rho:.1f} mm, so the normal sections fold back (fold margin {margin:.2f}, need "
+        f"there is {rho:.1f} mm, so the normal sections fold back or come within the safety "
+        f"band of it (fold margin {margin:.2f}, need "
         f">= {MIN_FOLD_MARGIN}); use {hint}"
     )
 

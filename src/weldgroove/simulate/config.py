@@ -200,7 +200,7 @@ class TJointDistribution(_Bounded):
                     f"a joint of this distribution cannot be simulated: at 2R = {2 * Rw:g} mm, "
                     f"beta = {bw:.3g}, t_b = {tw:.3g} mm and root gap {gw:.3g} mm an eccentricity "
                     f"of {ew:.3g} mm brings the brace's side to {abs(ew) + Rw * bw:.4g} mm of the "
-                    f"leg's axis (R = {Rw:g}) and the normal sections fold back near the saddle "
+                    f"leg's axis (R = {Rw:g}) and the normal sections fold back (or nearly) near the saddle "
                     f"(fold margin {float(margin[i]):.2f}, need >= {MIN_FOLD_MARGIN}; "
                     f"{float(_fold(Rw, Rw * bw, tw, 0.0, gw)[0]):.2f} without it): narrow "
                     "tjoint.eccentricity",
@@ -210,7 +210,7 @@ class TJointDistribution(_Bounded):
                 "beta", self.beta,
                 f"a joint of this distribution cannot be simulated: at 2R = {2 * Rw:g} mm, beta "
                 f"= {bw:.3g}, t_b = {tw:.3g} mm, e = {ew:.3g} mm and root gap {gw:.3g} mm the "
-                f"normal sections fold back near the saddle (fold margin "
+                f"normal sections fold back (or nearly) near the saddle (fold margin "
                 f"{float(margin[i]):.2f}, need >= {MIN_FOLD_MARGIN}; "
                 + (f"beta <= {best:.3f} there" if best else "no beta works there")
                 + "): lower the top of tjoint.beta, tjoint.brace_wall or tjoint.root_gap, or "
