@@ -701,15 +701,10 @@ class FeatureExtractor:
         :class:`weldgroove.model.runtime.ModelError` for a missing or corrupted model, or one
         whose card does not fit its groove type (``groove_type``, point names).
         """
-        from .model.runtime import ModelError, OnnxGrooveModel
+        from .model.runtime import OnnxGrooveModel
 
-        model = OnnxGrooveModel.load(name, intra_op_threads=threads)
-        try:
-            return cls(model=model, **kwargs)
-        except ValueError as exc:
-            if "does not match" not in str(exc):
-                raise
-            raise ModelError(f"{name}: {exc}") from None
+        # the loader checks the card's groove type and point names (ModelError)
+        return cls(model=OnnxGrooveModel.load(name, intra_op_threads=threads), **kwargs)
 
     def __repr__(self) -> str:
         return (
