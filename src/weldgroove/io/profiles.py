@@ -71,7 +71,8 @@ class ProfileSet:
     profiles : ndarray of float64, shape (N, M, 2)
         [x, z] mm, NaN = invalid.
     names : tuple of str
-        One id per profile (the CSV's ``profile`` column, the row number, the index).
+        One id per profile: a long CSV's ``profile`` value as written; otherwise the 0-based
+        index of the profile in the file.
     source : str
         The file read.
     fmt : str
