@@ -351,7 +351,96 @@ def evaluate(
         Console(stderr=True).print(f"wrote {path}")
 
 
+def import_(
+    input: Path = typer.Argument(..., help="Profile file: CSV (long or wide), .npy or .h5."),
+    labels: Path = typer.Option(
+        ...,
+        "--labels",
+        help="Feature file with the true points: profile, p1_x, p1_z, … (CSV, .jsonl or .json).",
+    ),
+    out: Path = typer.Option(..., "--out", help="Dataset file to write (HDF5, schema v1)."),
+    groove_type: str = typer.Option("tjoint", "--groove-type", help="tjoint or vgroove."),
+    poses: Path | None = typer.Option(
+        None, "--poses", help="T_world_sensor per profile, (N, 4, 4) .npy (default identity)."
+    ),
+    input_format: InputFormat = typer.Option(InputFormat.auto, "--input-format"),
+    x_pitch: float | None = typer.Option(None, "--x-pitch", help="Wide CSV: column pitch, mm."),
+    zero_invalid: bool = typer.Option(
+        False, "--zero-invalid", help="z = 0 marks an invalid point."
+    ),
+    units: Units = typer.Option(Units.auto, "--units", help="Profile units (auto: see docs)."),
+    label_units: Units = typer.Option(Units.auto, "--label-units", help="Units of the labels."),
+    mirror: bool = typer.Option(
+        False, "--mirror", help="Scanner mounted the other way round: x → −x of everything."
+    ),
+    max_gap: float = typer.Option(
+        25.0, "--max-gap", help="Refuse a label point farther than this from its profile, mm."
+    ),
+) -> None:
+    """Make a dataset file from your own labelled scans, for evaluate and train.
+
+    Labels are matched to profiles by profile id (the long CSV's profile column, otherwise the
+    profile's index, as extract writes them): the output of extract, corrected by hand, is a
+    label file. Rows with an empty point are left out and counted.
+
+    Example: weldgroove import scans.csv --labels labels.csv --out real.h5 --groove-type tjoint
+    """
+    with user_errors():
+        import shlex
+        import sys
+
+        from rich.console import Console
+
+        from ..grooves import GROOVES
+        from ..io.importing import import_labelled, read_poses
+        from ..io.profiles import ProfileFileError, read_features, read_profiles
+
+        if groove_type not in GROOVES:
+            raise UserError(f"--groove-type {groove_type!r}: choose one of {', '.join(GROOVES)}")
+        if not (math.isfinite(max_gap) and max_gap > 0):
+            raise UserError(f"--max-gap must be a positive distance in mm, got {max_gap}")
+        check_output_file(out, input, "dataset")
+        check_output_file(out, labels, "dataset")
+        try:
+            ps = read_profiles(
+                input,
+                fmt=input_format.value,
+                x_pitch=x_pitch,
+                zero_invalid=zero_invalid,
+                units=units.value,
+            )
+            table = read_features(labels)
+            pose = None if poses is None else read_poses(poses, len(ps.profiles))
+            summary = import_labelled(
+                ps,
+                table,
+                out,
+                groove_type,
+                poses=pose,
+                mirror=mirror,
+                label_units=label_units.value,
+                max_gap_mm=max_gap,
+                config={"command": shlex.join(["weldgroove", *sys.argv[1:]])},
+            )
+        except ProfileFileError as exc:
+            raise UserError(str(exc)) from None
+        except OSError as exc:
+            raise UserError(f"{out}: cannot write ({exc.strerror or exc})") from None
+        left = []
+        if summary.n_unlabelled:
+            left.append(f"{summary.n_unlabelled} without a label row")
+        if summary.n_incomplete:
+            left.append(f"{summary.n_incomplete} with a point left empty")
+        Console(stderr=True).print(
+            f"{summary.n_written} labelled {groove_type} profiles of {len(ps.profiles)} from "
+            f"{input} ({ps.units}; labels {summary.label_units}) → {out}"
+            + (f"; left out: {', '.join(left)}" if left else "")
+            + f"; labels at most {summary.max_gap_mm:.2f} mm from their profiles' points"
+        )
+
+
 def register(app: typer.Typer) -> None:
-    """Add ``extract`` and ``evaluate`` to ``app``."""
+    """Add ``extract``, ``evaluate`` and ``import`` to ``app``."""
     app.command("extract")(extract)
     app.command("evaluate")(evaluate)
+    app.command("import")(import_)

@@ -45,10 +45,12 @@ from ..features import GrooveFeatures
 
 __all__ = [
     "FORMATS",
+    "FeatureTable",
     "ProfileFileError",
     "ProfileSet",
     "apply_conventions",
     "feature_columns",
+    "read_features",
     "read_profiles",
     "write_features",
 ]
@@ -420,6 +422,190 @@ def feature_columns(num_points: int = 5) -> list[str]:
     for k in range(1, num_points + 1):
         cols += [f"p{k}_x", f"p{k}_z"]
     return [*cols, "rms_mm", "n_noise", "message"]
+
+
+@dataclass(frozen=True, eq=False)
+class FeatureTable:
+    """Feature points read from a feature file (:func:`read_features`).
+
+    Attributes
+    ----------
+    names : tuple of str
+        The ``profile`` id of each row.
+    points : ndarray of float64, shape (N, K, 2)
+        ``p1_x, p1_z, …`` per row, mm as written; NaN where a cell is empty (or ``null``).
+    lines : tuple of int
+        Line of each row in the file (1-based; for a JSON array, the element's index + 1).
+    columns : dict of str to ndarray
+        The numeric columns ``section``, ``phi_deg`` and ``joint_id`` when the file has them
+        (float64, NaN for an empty cell).
+    status : tuple of str or None
+        The ``status`` column when present.
+    source : str
+        The file read.
+    """
+
+    names: tuple[str, ...]
+    points: np.ndarray
+    lines: tuple[int, ...]
+    columns: dict[str, np.ndarray]
+    status: tuple[str, ...] | None
+    source: str
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+#: Extra numeric columns a feature (label) file may carry into a dataset's ``meta``.
+LABEL_META = ("section", "phi_deg", "joint_id")
+
+
+def _feature_number(v: object, path: Path, line: int, col: str, comma: bool) -> float:
+    if v is None:
+        return math.nan
+    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+        raise ProfileFileError(f"{path}:{line}: {col} value {v!r} is not a number")
+    if isinstance(v, str):
+        return _float(v, path, line, col, comma)
+    return float(v)
+
+
+def _feature_records(path: Path) -> tuple[list[tuple[int, dict[str, object]]], bool, int]:
+    """(line, record) pairs of a CSV, JSON-lines or JSON-array feature file; whether string
+    cells use a decimal comma; the line that names the columns (a CSV's header, else the first
+    record's)."""
+    suffix = path.suffix.lower()
+    with path.open("r", **_TEXT) as fh:
+        if suffix in (".jsonl", ".ndjson"):
+            recs = []
+            for i, text in enumerate(fh, start=1):
+                if not text.strip():
+                    continue
+                try:
+                    obj = json.loads(text)
+                except json.JSONDecodeError as exc:
+                    raise ProfileFileError(f"{path}:{i}: not a JSON object ({exc.msg})") from None
+                if not isinstance(obj, dict):
+                    raise ProfileFileError(f"{path}:{i}: not a JSON object")
+                recs.append((i, obj))
+            return recs, False, recs[0][0] if recs else 1
+        if suffix == ".json":
+            try:
+                arr = json.load(fh)
+            except json.JSONDecodeError as exc:
+                raise ProfileFileError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
+            if not isinstance(arr, list) or not all(isinstance(o, dict) for o in arr):
+                raise ProfileFileError(f"{path}: a JSON feature file is an array of objects")
+            return [(i + 1, o) for i, o in enumerate(arr)], False, 1
+        reader, comma = _csv_reader(fh, path)
+        header = next((row for row in reader if not _blank(row)), None)
+        if header is None:
+            raise ProfileFileError(f"{path}:1: empty file")
+        cols = [h.strip().lower() for h in header]
+        head_line = reader.line_num
+        recs = []
+        for row in reader:
+            if _blank(row) or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(cols):
+                raise ProfileFileError(
+                    f"{path}:{reader.line_num}: {len(row)} fields, the header has {len(cols)}"
+                )
+            recs.append((reader.line_num, dict(zip(cols, row, strict=True))))
+        return recs, comma, head_line
+
+
+def read_features(path: str | Path, num_points: int | None = None) -> FeatureTable:
+    """Read a feature file: what :func:`write_features` writes, or labels in the same columns.
+
+    Parameters
+    ----------
+    path : str or Path
+        CSV (``,``, ``;`` or tab; decimal commas with ``;`` or tab), JSON lines (``.jsonl``,
+        ``.ndjson``) or a JSON array (``.json``) with the columns ``profile, p1_x, p1_z, …,
+        pK_x, pK_z``; other columns are ignored but for ``status`` and :data:`LABEL_META`.
+        A JSON record may give ``points`` as a list of [x, z] instead (``GrooveFeatures.to_dict``).
+    num_points : int, optional
+        K the file must have (default: as many as its columns name).
+
+    Raises
+    ------
+    ProfileFileError
+        ``file:line: reason`` for a missing or malformed file, missing columns, a cell that is
+        not a number, a repeated profile id.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ProfileFileError(f"{path}: no such file")
+    if path.is_dir():
+        raise ProfileFileError(f"{path}: is a directory, not a feature file")
+    try:
+        recs, comma, head_line = _feature_records(path)
+    except UnicodeDecodeError as exc:
+        raise ProfileFileError(f"{path}: not a text file ({exc.reason})") from None
+    except csv.Error as exc:
+        raise ProfileFileError(f"{path}: malformed CSV ({exc})") from None
+    if not recs:
+        raise ProfileFileError(f"{path}: no feature rows")
+    first = recs[0][1]
+    keys = {str(k).strip().lower() for k in first}
+    if "profile" not in keys:
+        raise ProfileFileError(f"{path}:{head_line}: no 'profile' column (the profile's id)")
+    k = num_points
+    if k is None:
+        if "points" in keys and isinstance(first.get("points"), list):
+            k = len(first["points"])  # type: ignore[arg-type]
+        else:
+            k = 0
+            while f"p{k + 1}_x" in keys:
+                k += 1
+    if k is None or k < 1:
+        raise ProfileFileError(f"{path}:{head_line}: no point columns (p1_x, p1_z, …)")
+    names: list[str] = []
+    lines: list[int] = []
+    seen: dict[str, int] = {}
+    pts = np.full((len(recs), k, 2), np.nan)
+    extra = {c: np.full(len(recs), np.nan) for c in LABEL_META if c in keys}
+    status: list[str] | None = [] if "status" in keys else None
+    for i, (line, raw) in enumerate(recs):
+        rec = {str(key).strip().lower(): v for key, v in raw.items()}
+        name = rec.get("profile")
+        name = "" if name is None else str(name).strip()
+        if not name:
+            raise ProfileFileError(f"{path}:{line}: empty profile id")
+        if name in seen:
+            raise ProfileFileError(
+                f"{path}:{line}: profile {name!r} again (first on line {seen[name]})"
+            )
+        seen[name] = line
+        names.append(name)
+        lines.append(line)
+        listed = rec.get("points")
+        if isinstance(listed, list):
+            if len(listed) != k or not all(isinstance(q, list) and len(q) == 2 for q in listed):
+                raise ProfileFileError(f"{path}:{line}: 'points' is not a list of {k} [x, z]")
+            for j, (x, z) in enumerate(listed):
+                pts[i, j, 0] = _feature_number(x, path, line, f"p{j + 1}_x", comma)
+                pts[i, j, 1] = _feature_number(z, path, line, f"p{j + 1}_z", comma)
+        else:
+            for j in range(k):
+                for a, axis in enumerate("xz"):
+                    col = f"p{j + 1}_{axis}"
+                    if col not in rec:
+                        raise ProfileFileError(f"{path}:{line}: no column {col!r}")
+                    pts[i, j, a] = _feature_number(rec[col], path, line, col, comma)
+        for c, arr in extra.items():
+            arr[i] = _feature_number(rec.get(c), path, line, c, comma)
+        if status is not None:
+            status.append(str(rec.get("status") or ""))
+    return FeatureTable(
+        names=tuple(names),
+        points=pts,
+        lines=tuple(lines),
+        columns=extra,
+        status=None if status is None else tuple(status),
+        source=str(path),
+    )
 
 
 def _json_value(v: object) -> object:
