@@ -123,8 +123,9 @@ class CorrectionParams:
     outer_span_mm : float
         Length of an outer segment that counts as fully covered (coverage 1.0).
     min_segment_points : int
-        A segment with fewer fitted points is degenerate: the corners that need it keep their
-        previous value (for the bead: P2 = P3 = P4 at the intersection of the sides).
+        A segment with fewer fitted points is degenerate: the corners that need it are returned
+        as the initial estimate, with ``corrected`` False (for the bead: P2 = P3 = P4 at the
+        intersection of the sides instead, an open root).
     trim_k, trim_floor_mm : float
         Robust fitting: points with residual > max(trim_floor_mm, trim_k · 1.4826 · median residual)
         are dropped and the fit repeated (three rounds).
@@ -355,6 +356,10 @@ class CorrectionResult:
     corner_gap_mm : ndarray, shape (K,)
         Distance of each corrected point from the nearest valid profile point, mm: how far it was
         extrapolated (under a toe fillet, across a dropout).
+    span_mm : dict of str to float
+        Distance between the first and the last point fitted to each segment (profile order), mm;
+        0 for a segment without fitted points. With the fit's RMS and point count it bounds how
+        well the segment's direction is known (an outer segment's corner carried far along it).
     apex_gap_mm : float
         For an ``apex`` result: distance from the intersection of the two sides' fits to the
         nearest valid profile point, mm — about 0 for a closed V, the half-opening of a root gap
@@ -385,6 +390,7 @@ class CorrectionResult:
     join_mm: dict[str, tuple[float, float]] = field(default_factory=dict)
     corner_gap_mm: np.ndarray | None = None
     extent: dict[str, float] = field(default_factory=dict)
+    span_mm: dict[str, float] = field(default_factory=dict)
     apex_gap_mm: float = float("nan")
 
     @property
@@ -1900,6 +1906,27 @@ def _row_dist(a, b):
 
 
 @njit(cache=True, nogil=True)
+def _fitted_spans(p, used, n_seg):
+    """Distance (S,) between the first and the last point of ``p`` (M, 2) fitted to each segment
+    (``used``: segment per point, −1 none); 0 for a segment without points."""
+    first = np.full(n_seg, -1, np.int64)
+    last = np.full(n_seg, -1, np.int64)
+    for i in range(used.shape[0]):
+        s = used[i]
+        if s >= 0:
+            if first[s] < 0:
+                first[s] = i
+            last[s] = i
+    out = np.zeros(n_seg)
+    for s in range(n_seg):
+        a = first[s]
+        if a >= 0:
+            b = last[s]
+            out[s] = np.hypot(p[b, 0] - p[a, 0], p[b, 1] - p[a, 1])
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _all_finite(a):
     """``np.isfinite(a).all()`` for a (K, 2) array."""
     for i in range(a.shape[0]):
@@ -2294,10 +2321,24 @@ def _correct(
         alt = init.copy()
         alt[[p2, 2, p4]] = init[[p2, 2, p4]].mean(axis=0)
         out2 = _run(pc, alt, t, params, groove)
+        if out2 is not None:
+            # its guard measured the moves from ``alt``; the caller's bound is from ``init``
+            out2 = _guard_from(out2, init, params.max_shift_mm)
         if out2 is not None and _open_root_wins(out2, out, t.bead, pc):
             return _result(init, groove, out2, pc), None
         return _result(init, groove, out, pc), None
     return _result(init, groove, out, pc), out
+
+
+def _guard_from(out: tuple, init: np.ndarray, max_shift: float) -> tuple:
+    """The kernel's output of a run started elsewhere, with its ``max_shift_mm`` verdict (and
+    largest move) measured from ``init``, the caller's estimate."""
+    rest = int(out[_OUT_REASON_NO_SHIFT])
+    moved = float(_row_dist(np.ascontiguousarray(out[1], dtype=np.float64), init).max())
+    res = list(out)
+    res[_OUT_MAX_SHIFT] = moved
+    res[_OUT_REASON] = 1 if rest < 4 and moved > max_shift else rest
+    return tuple(res)
 
 
 def _run(p, init, t, params, groove):
@@ -2397,6 +2438,11 @@ def _result(init, groove, out, p: np.ndarray | None = None) -> CorrectionResult:
         apex_gap = _apex_gap(p, models, t.bead, pts[t.seg_lo[t.bead]])
     # .tolist() gives the Python floats / ints the dicts hold, at a fraction of per-item indexing.
     guard_rows = guards.tolist()
+    if not rejected and not corrected.all():
+        # A corner no fit placed is the caller's estimate (the kernel leaves such a corner where
+        # an earlier round put it, or at the open-root start's mean of P2–P4).
+        pts = pts.copy()
+        pts[~corrected] = init[~corrected]
     return CorrectionResult(
         points=init.copy() if rejected else pts,
         noise_mask=noise,
@@ -2426,6 +2472,11 @@ def _result(init, groove, out, p: np.ndarray | None = None) -> CorrectionResult:
         },
         corner_gap_mm=gaps,
         extent=dict(zip(segs, extent.tolist(), strict=True)),
+        span_mm=(
+            {}
+            if p is None
+            else dict(zip(segs, _fitted_spans(p, used, len(segs)).tolist(), strict=True))
+        ),
         apex_gap_mm=apex_gap,
     )
 

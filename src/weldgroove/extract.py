@@ -129,10 +129,18 @@ class ExtractorParams:
         ends), its bottom is ambiguous. On the V-groove tuning set (seed 78, 1,000 profiles) the
         open roots in that band were 0.43–0.79 mm off on average whichever of the two the
         correction took, against 0.23 mm below it.
+    max_apex_gap_mm : float
+        An open root whose sides' intersection lies farther than this from every valid point is
+        not ``ok``: its bottom (the midpoint of the sides' lower ends) was not seen, and a root gap
+        looks the same as a dropout over a closed V's bottom, where the midpoint lies up to
+        several mm too shallow (a 2 mm dropout there: ``ok`` and more than 2 mm off for 61 % of
+        the ``ok`` V-groove test profiles before this rule). 2.0 mm keeps root gaps up to about
+        2 mm at 30° bevels ``ok`` (the gap's half width over the sine of the bevel angle).
     max_extrapolated_shift_mm : float
-        When a bevel (V-groove: either bevel) does not join its fit within
-        ``correction.guard_max_mm`` of P2 / P4 (the corner is extrapolated: the bevel's lower part
-        is ghosts or fillet), the result is ``ok`` only if the correction moved that corner at
+        When a fit meeting at P2 / P4 (the bevel, the bead, or the leg / other bevel) does not
+        join the profile within ``correction.guard_max_mm`` of the corner, or has no points
+        there at all (the corner is extrapolated: ghosts, a fillet or a dropout), the result is
+        ``ok`` only if the correction moved that corner at
         most this far from the network's estimate: two independent estimates must agree. 1.0 mm;
         rejecting every such profile (the former rule) cost a third of the ``ok`` results, mostly
         accurate ones (tuning sets: ok 35 → 48 % T-joint, 25 → 39 % V-groove, no new wrong ``ok``
@@ -148,6 +156,18 @@ class ExtractorParams:
         p95 on the T-joint tuning set is 0.009 rad). On eight simulated full-joint scans no ``ok``
         profile came near it (largest lever 59 mm); on the demo joint, whose leg edge lies up to
         70 mm from P1, it stops an ``ok`` with P5 3.2 mm off.
+    max_edge_sigma_mm : float
+        T-joint: the expected error of P5 from the brace wall's fit, lever · rms · √(12 / n) /
+        span (the direction error of a line fitted to n points over a span, carried along the
+        lever above), must stay below this for ``ok``: a wall seen over 2 mm only (a cut field of
+        view) sends P5 mm off well inside the lever limit.
+    min_bead_extent, max_bead_extent : float
+        The bead's fitted points must span at least ``min_bead_extent`` and at most
+        ``max_bead_extent`` of the chord P2–P4 for ``ok``. Less (0.5): a dropout over one of its
+        toes, and that corner is extrapolated along the bead (a 2 mm dropout at P4: 93 ``ok`` on
+        the T-joint tuning sets, 78 of them more than 1 mm off, before the rule; no untransformed
+        tuning profile is ``ok`` below 0.5). More (1.3): points beyond its corners (the bevel's
+        or the leg's) were fitted to it.
     min_corner_sin : float
         |sin| of the angle between the fits meeting at a corner must exceed this for ``ok``.
     min_heel_sin : float
@@ -203,6 +223,7 @@ class ExtractorParams:
     max_bead_rms_mm: float = 0.05
     max_corner_gap_mm: float = 1.2
     min_apex_gap_mm: float = 0.3
+    max_apex_gap_mm: float = 2.0
     max_bead_sagitta_mm: float = 2.5
     max_bead_concavity_mm: float = 0.8
     min_corner_sin: float = 0.17
@@ -211,6 +232,9 @@ class ExtractorParams:
     max_ok_shift_mm: float = 2.0
     max_extrapolated_shift_mm: float = 1.0
     max_edge_lever_mm: float = 100.0
+    max_edge_sigma_mm: float = 0.15
+    min_bead_extent: float = 0.5
+    max_bead_extent: float = 1.3
     agree_mm: float = 0.75
     max_last_move_mm: float = 0.1
     retry_shift_mm: float = 0.0
@@ -232,7 +256,11 @@ class ExtractorParams:
             "max_bead_rms_mm",
             "max_corner_gap_mm",
             "min_apex_gap_mm",
+            "max_apex_gap_mm",
             "max_edge_lever_mm",
+            "max_edge_sigma_mm",
+            "min_bead_extent",
+            "max_bead_extent",
             "max_ok_shift_mm",
             "agree_mm",
             "max_extrapolated_shift_mm",
@@ -518,6 +546,12 @@ def decide_status(
             f"neither a closed V (< {params.min_apex_gap_mm} mm) nor a root gap (>= "
             f"{params.correction.guard_mm} mm): its bottom is ambiguous"
         )
+    if corr.apex and gap > params.max_apex_gap_mm:
+        return Status.LOW_CONFIDENCE, (
+            f"open root: the sides' intersection lies {gap:.2f} mm from the nearest point (> "
+            f"{params.max_apex_gap_mm} mm): the bottom was not seen, a root gap that wide or "
+            "a dropout over a closed V"
+        )
     for s in groove.segment_names:
         if s == "bead" and corr.apex:
             continue
@@ -542,19 +576,40 @@ def decide_status(
     seg = groove.segment_names
     b = seg.index("bead")
     shift = corr.shift_mm.tolist()
-    for s, end in ((seg[b - 1], 1), (seg[b + 1], 0)):
-        # where the side's final fit joins the profile, not its guard band (capped on short sides)
+    p2, p4 = groove.inner
+    # Each fit meeting at an inner corner: the sides beside the bead, and the bead itself (an
+    # open root has none; its sides meet at the bottom).
+    joined = [(seg[b - 1], 1, p2), (seg[b + 1], 0, p4)]
+    if not corr.apex:
+        joined += [("bead", 0, p2), ("bead", 1, p4)]
+    for s, end, k in joined:
+        # Where the fit joins the profile (not its guard band, capped on short sides); NaN: no
+        # points near the corner on that side at all (a dropout), the most extrapolated case.
         g = corr.join_mm.get(s, (0.0, 0.0))[end]
-        if g >= g_max and not corr.apex:
-            k = groove.inner[0] if end == 1 else groove.inner[1]
-            moved = shift[k]
-            if moved > params.max_extrapolated_shift_mm:
-                return Status.LOW_CONFIDENCE, (
-                    f"segment {s} does not join its fit within {g_max} mm of {names[k]}, and the "
-                    f"correction moved {names[k]} {moved:.2f} mm from the network's estimate (> "
-                    f"{params.max_extrapolated_shift_mm} mm): the corner is extrapolated and "
-                    "not confirmed"
-                )
+        moved = shift[k]
+        if not g < g_max and moved > params.max_extrapolated_shift_mm:
+            where = (
+                f"has no points within {g_max} mm of {names[k]}"
+                if math.isnan(g)
+                else f"does not join its fit within {g_max} mm of {names[k]}"
+            )
+            return Status.LOW_CONFIDENCE, (
+                f"segment {s} {where}, and the correction moved {names[k]} {moved:.2f} mm from "
+                f"the network's estimate (> {params.max_extrapolated_shift_mm} mm): the corner is "
+                "extrapolated and not confirmed"
+            )
+    if not corr.apex:
+        ext = corr.extent.get("bead", math.nan)
+        if ext > params.max_bead_extent:
+            return Status.LOW_CONFIDENCE, (
+                f"the bead's fitted points span {ext:.0%} of P2–P4 (> "
+                f"{params.max_bead_extent:.0%}): points beyond its corners were fitted to it"
+            )
+        if ext < params.min_bead_extent:
+            return Status.LOW_CONFIDENCE, (
+                f"the bead's fitted points span {ext:.0%} of P2–P4 only (below "
+                f"{params.min_bead_extent:.0%}): P2 or P4 is extrapolated along it"
+            )
     if corr.corner_gap_mm is not None:
         gaps = corr.corner_gap_mm.tolist()
         for k in groove.inner:
@@ -595,6 +650,18 @@ def decide_status(
                 f"wall and meets the leg at {math.degrees(math.asin(min(s5, 1.0))):.0f}° "
                 f"(lever {lever:.0f} mm > {params.max_edge_lever_mm:.0f} mm)"
             )
+        # The wall line's direction error: rms · √(12 / n) / span for n points over a span.
+        wall = seg[0]
+        n_w = corr.segment_points.get(wall, 0)
+        span = corr.span_mm.get(wall, math.nan)
+        if n_w >= 2 and span > 0:
+            sigma = lever * corr.segment_rms[wall] * math.sqrt(12.0 / n_w) / span
+            if sigma > params.max_edge_sigma_mm:
+                return Status.LOW_CONFIDENCE, (
+                    f"P5 is carried {reach:.0f} mm along a brace wall fitted over {span:.1f} mm "
+                    f"({n_w} points, rms {corr.segment_rms[wall]:.3f} mm): its expected error "
+                    f"{sigma:.2f} mm is above {params.max_edge_sigma_mm} mm"
+                )
     for k, s in enumerate(csin):
         if math.isfinite(s) and s < params.min_corner_sin:
             return Status.LOW_CONFIDENCE, (

@@ -94,6 +94,36 @@ def test_open_v_started_as_a_narrow_bead_collapses_to_its_apex(make_vgroove, spr
     np.testing.assert_allclose(res.points, g.truth, atol=2e-3)
 
 
+def test_the_open_root_start_keeps_the_callers_shift_bound(make_vgroove):
+    """The V-groove's second hypothesis starts from P2 = P3 = P4 at their mean; its guard must
+    still bound the moves from the caller's estimate. A start with P2 and P4 3.18 mm from the
+    apex (1.87 mm from their mean) used to come back as an accepted open root moved 3.18 mm
+    (> max_shift_mm, 3 mm); now that hypothesis is rejected, and the bead hypothesis is kept."""
+    g = make_vgroove(root_width=0.0)
+    apex = g.truth[2]
+    init = g.truth.copy()
+    init[1], init[3] = apex + np.array([-1.5, -2.8]), apex + np.array([1.5, -2.8])
+    c = correct_corners(g.profile, init, "vgroove")
+    prm = CorrectionParams()
+    assert not c.apex
+    assert c.rejected or np.hypot(*(c.points - init).T).max() <= prm.max_shift_mm
+
+
+def test_corners_no_fit_placed_are_the_callers_estimate(make_tjoint):
+    """A corner whose fits are degenerate is returned as the initial estimate ("kept from the
+    CNN", corrected False), not wherever an earlier round moved it."""
+    g = make_tjoint(psi=110.0, phi_g=45.0, w_r=6.0, R=400.0)
+    p = g.profile.copy()
+    wall = np.flatnonzero(p[:, 0] < g.truth[0, 0] - 0.3)
+    p[wall[:-3]] = np.nan  # three brace-wall points left: too few to fit
+    init = g.truth + np.array([[0.8, -0.5], [0.3, 0.2], [0.0, 0.3], [0.2, 0.1], [-0.6, 0.4]])
+    c = correct_corners(p, init, "tjoint")
+    assert not c.rejected
+    np.testing.assert_array_equal(c.corrected, [False, True, True, True, False])
+    np.testing.assert_array_equal(c.points[[0, 4]], init[[0, 4]])
+    assert np.hypot(*(c.points[1:4] - g.truth[1:4]).T).max() < 0.05  # the rest is corrected
+
+
 def test_perturbed_starts_are_pulled_back(make_tjoint):
     """±1.5 mm starts on 60 random noisy grooves (σ = 0.02 mm): every point back within 0.3 mm,
     inner corners within 0.05 mm on average."""

@@ -498,6 +498,92 @@ def test_a_far_extrapolated_p5_is_not_ok(groove):
     assert "P5 is extrapolated 60 mm" in msg and "lever 120 mm" in msg
 
 
+def test_a_corner_without_points_beside_it_must_agree_with_the_network(groove):
+    """A fit with no points within guard_max_mm of its inner corner (join_mm NaN: a dropout
+    there) is the most extrapolated case: like a fit that does not join, the corner is ok only
+    while the correction moved it at most max_extrapolated_shift_mm. This holds for the bead's
+    side of P2 and P4 too, not only the bevel's and the leg's."""
+    corr, judge = _judge(groove)
+    for seg, end, k in (("bevel", 1, 1), ("bead", 0, 1), ("bead", 1, 3), ("leg", 0, 3)):
+        j = list(corr.join_mm[seg])
+        j[end] = float("nan")
+        joins = {**corr.join_mm, seg: tuple(j)}
+        for offset, want in ((0.6, Status.OK), (1.4, Status.LOW_CONFIDENCE)):
+            initial = corr.points.copy()
+            initial[k, 0] += offset
+            status, msg = judge(join_mm=joins, initial=initial)
+            assert status is want, (seg, offset, msg)
+        assert f"segment {seg} has no points within 3.0 mm of P{k + 1}" in msg
+
+
+def test_a_bead_fitted_short_of_or_beyond_its_corners_is_not_ok(groove):
+    """Bead points spanning less than min_bead_extent (0.5) of the chord P2-P4 leave a toe
+    extrapolated along the bead (a dropout over it); more than max_bead_extent (1.3): points of
+    the neighbouring segments were fitted to the bead. Either is low_confidence."""
+    corr, judge = _judge(groove)
+    assert 0.8 < corr.extent["bead"] <= 1.0  # the clean bead: its fitted points span the chord
+    for ext, want, says in (
+        (0.6, Status.OK, ""),
+        (0.4, Status.LOW_CONFIDENCE, "span 40% of P2–P4 only"),
+        (1.2, Status.OK, ""),
+        (2.0, Status.LOW_CONFIDENCE, "span 200% of P2–P4 (> 130%)"),
+    ):
+        status, msg = judge(extent={**corr.extent, "bead": ext})
+        assert status is want and says in msg, (ext, msg)
+
+
+def test_p5_from_a_short_brace_wall_is_not_ok(groove):
+    """T-joint P5's expected error from the wall fit, lever * rms * sqrt(12 / n) / span, above
+    max_edge_sigma_mm (0.15 mm) is low_confidence: a wall seen over 2 mm only (a cut view)."""
+    corr, judge = _judge(groove)
+    wall = corr.span_mm["brace_wall"]
+    n = corr.segment_points["brace_wall"]
+    assert wall > 15.0 and n > 50  # the clean groove's wall, seen over its fitting window
+    rms = {**corr.segment_rms, "brace_wall": 0.03}
+    for span, pts, want in ((20.0, 150, Status.OK), (2.0, 15, Status.LOW_CONFIDENCE)):
+        status, msg = judge(
+            span_mm={**corr.span_mm, "brace_wall": span},
+            segment_points={**corr.segment_points, "brace_wall": pts},
+            segment_rms=rms,
+        )
+        assert status is want, (span, msg)
+    p = corr.points
+    lever = np.hypot(*(p[4] - p[0])) / corr.corner_sin[4]
+    expect = lever * 0.03 * np.sqrt(12 / 15) / 2.0
+    assert f"expected error {expect:.2f} mm" in msg and "fitted over 2.0 mm" in msg
+
+
+def test_an_unseen_closed_v_bottom_is_not_ok(make_vgroove):
+    """A closed V whose bottom is lost in a 2.5 mm dropout looks like a root gap: the sides'
+    intersection lies more than max_apex_gap_mm (2 mm) from every point, the bottom taken at the
+    midpoint of the sides' ends is 2.5 mm too shallow, and the result must not be ok. (Before
+    the rule: ok, P3 2.49 mm off.) A real gap whose intersection lies 1.5 mm off stays ok."""
+    import dataclasses
+
+    from weldgroove.correct import correct_corners
+    from weldgroove.extract import decide_status
+    from weldgroove.grooves import get_groove
+
+    g = make_vgroove(half_angle=25.0, depth=8.0, root_width=0.0)
+    p = _noisy(g, seed=3)
+    apex = g.truth[2]
+    p[np.hypot(*(p - apex).T) < 2.5] = np.nan
+    corr = correct_corners(p, g.truth, "vgroove")
+    assert corr.apex and corr.apex_gap_mm > 2.0
+    assert np.hypot(*(corr.points[2] - apex)) > 2.0  # the midpoint of the ends: too shallow
+    # a network fooled the same way (the audit's cases: its P3 1.3-2.5 mm too shallow): the
+    # correction confirms it, so only this rule is left to object
+    corr = dataclasses.replace(corr, initial=corr.points.copy())
+    vg = get_groove("vgroove")
+    n_valid = int(np.isfinite(p).all(axis=1).sum())
+    status, msg = decide_status(corr, vg, n_valid, ExtractorParams())
+    assert status is Status.LOW_CONFIDENCE
+    assert "bottom was not seen" in msg and f"{corr.apex_gap_mm:.2f} mm" in msg
+    gap = dataclasses.replace(corr, apex_gap_mm=1.5)
+    status, msg = decide_status(gap, vg, n_valid, ExtractorParams())
+    assert status is Status.OK, msg
+
+
 def test_results_as_strict_json_and_every_timing_key(groove, oracle):
     """to_dict() is plain values and strict JSON (NaN -> null); the four timing keys are there
     for every outcome, also for profiles refused before the network ran."""
