@@ -1,5 +1,7 @@
 """Seam path: world mapping, smoothing with outlier rejection, closed loops, the CLI."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -110,12 +112,13 @@ def test_seam_cli_writes_the_path_and_refuses_a_bridged_one(tmp_path):
     table = np.genfromtxt(out, delimiter=",", names=True)
     assert table.dtype.names[-3:] == ("width", "depth", "support_mm")
     assert np.all(np.diff(table["s"]) == pytest.approx(5.0))
-    assert "closed" in res.output and "column support_mm" in res.output
+    assert "(closed loop: φ in meta/phi_deg covers 360°)" in res.output
+    assert "column support_mm" in res.output
     rms = float(res.output.split("rms ")[1].split(" mm")[0])
     assert rms < 0.5  # measured 0.05 mm on this scan (120 poses round a 736 mm seam)
     gap = float(res.output.split("without a used profile: ")[1].split(" mm")[0])
     assert table["support_mm"].max() <= gap / 2 + 5.0
-    used = int(res.output.split("from ")[1].split(" of")[0])
+    used = int(re.search(r"from (\d+) of 120 profiles", res.output).group(1))
     n_ok = int(res.output.split("profiles (")[1].split(" ok")[0])
     assert used > n_ok  # low_confidence profiles are fitted too by default
     plot = tmp_path / "new" / "seam.png"  # its folder is made, as --out's is
@@ -166,12 +169,14 @@ def test_seam_cli_refuses_what_is_not_one_joints_scan(tmp_path):
     from weldgroove.simulate.config import load_config
     from weldgroove.simulate.generate import generate_dataset
 
-    # A coarse full scan (30 poses, 348° of φ) is still a closed loop.
+    # A coarse full scan (30 poses, φ 0°–348°: 360° with its step of 12°) is still a closed loop.
     scan = tmp_path / "joint.h5"
     generate_dataset(load_config("test"), scan, 30, seed=1, scan="full")
     out = tmp_path / "seam.csv"
     res = CliRunner().invoke(app, ["seam", str(scan), "--out", str(out), "--spacing", "5"])
-    assert res.exit_code == 0 and "(closed)" in res.output, res.output
+    assert res.exit_code == 0 and "(closed loop: φ in meta/phi_deg covers 360°)" in res.output, (
+        res.output
+    )
     out.unlink()
     with h5py.File(scan, "r+") as f:  # the same scan, shuffled
         order = np.random.default_rng(0).permutation(30)

@@ -6,7 +6,10 @@ import json
 import os
 import tempfile
 import time
+from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -244,16 +247,169 @@ def _demo_seam(ds, results, out: Path) -> str:
     )
 
 
+class _ScanFormat(str, Enum):
+    auto = "auto"
+    csv_long = "csv-long"
+    csv_wide = "csv-wide"
+    npy = "npy"
+    h5 = "h5"
+
+
+class _Units(str, Enum):
+    auto = "auto"
+    mm = "mm"
+    m = "m"
+
+
+@dataclass(frozen=True, eq=False)
+class _Scan:
+    """One joint's scan as ``seam`` fits it.
+
+    ``profiles`` (N, M, 2) float64 mm, NaN = invalid (the vendor conventions applied); ``pose``
+    (N, 4, 4) T_world_sensor; ``meta`` the dataset's columns (none for a profile file); ``truth``
+    (N, K, 2) true feature points, sensor frame, mm, or None; ``groove_type`` the dataset's, or
+    None; ``fmt`` and ``units`` as read; ``poses_from`` where the poses came from."""
+
+    profiles: Any
+    pose: Any
+    meta: dict
+    truth: Any
+    groove_type: str | None
+    fmt: str
+    units: str
+    poses_from: str
+
+
+def _read_scan(
+    data: Path,
+    poses: Path | None,
+    fmt: str,
+    x_pitch: float | None,
+    zero_invalid: bool,
+    units: str,
+) -> _Scan:
+    """The scan of ``seam``: a dataset file (profiles with their poses), or a profile file that
+    ``read_profiles`` reads with its poses from ``--poses``; ``--poses`` replaces a dataset's."""
+    from ..io.importing import read_poses
+    from ..io.profiles import ProfileFileError, apply_conventions, read_profiles
+
+    if not data.exists():
+        raise UserError(f"{data}: no such file")
+    if data.is_dir():
+        raise UserError(f"{data}: is a directory, not a scan file")
+    is_h5 = fmt == "h5" or (fmt == "auto" and data.suffix.lower() in (".h5", ".hdf5"))
+    if not is_h5 and poses is None:
+        raise UserError(
+            f"{data}: a profile file holds no scanner poses, and a seam path needs each "
+            "profile's pose: give them with --poses POSES.npy (an (N, 4, 4) array of "
+            "T_world_sensor, one per profile, in scan order), or pass a dataset file (.h5 with "
+            'profiles and pose, DESIGN.md "Dataset files")'
+        )
+    try:
+        if is_h5:
+            from ..io.dataset import DatasetError, load_dataset
+
+            try:
+                ds = load_dataset(data)
+            except DatasetError as exc:
+                raise UserError(str(exc)) from None
+            if len(ds) == 0:
+                raise UserError(f"{data}: the dataset holds no profiles")
+            # A dataset is mm by its schema; a copy in metres (or with z = 0 for "no point") is
+            # brought to the convention as a profile file is.
+            profiles, got = apply_conventions(ds.profiles, zero_invalid=zero_invalid, units=units)
+            truth, _ = apply_conventions(ds.features, units="auto")  # mm unless all < 1.5
+            pose, poses_from = ds.pose, "the dataset"
+            if poses is not None:
+                pose, poses_from = read_poses(poses, len(ds)), f"{poses} (not the dataset's)"
+            return _Scan(profiles, pose, ds.meta, truth, ds.groove_type, "h5", got, poses_from)
+        ps = read_profiles(data, fmt=fmt, x_pitch=x_pitch, zero_invalid=zero_invalid, units=units)
+        pose = read_poses(poses, len(ps))  # type: ignore[arg-type]
+    except ProfileFileError as exc:
+        raise UserError(str(exc)) from None
+    return _Scan(ps.profiles, pose, {}, None, None, ps.fmt, ps.units, str(poses))
+
+
+def _extract_scan(profiles, method: str, net, groove_type: str, mirror: bool) -> list:
+    """Every profile's result (``make_extractor``), with a progress bar."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from ..extract import make_extractor
+
+    try:
+        fx = make_extractor(method, model=net, groove_type=groove_type, mirror=mirror, seed=0)
+    except ValueError as exc:
+        raise UserError(str(exc).splitlines()[0]) from None
+    results: list = []
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    ) as bar:
+        task = bar.add_task(f"extract ({method})", total=len(profiles))
+        for lo in range(0, len(profiles), 64):
+            results.extend(fx.batch(profiles[lo : lo + 64]))
+            bar.update(task, completed=len(results))
+    return results
+
+
+def _status_reasons(results, unused) -> str:
+    """Why profiles were not fitted: the count of each status, and the most common message of
+    the unused profiles (messages told apart by their words, not their numbers), with one
+    example."""
+    import re
+    from collections import Counter
+
+    counts = Counter(r.status.value for r in results)
+    text = "statuses " + ", ".join(f"{c} {s}" for s, c in counts.most_common())
+    msgs = [r.message for r, u in zip(results, unused, strict=True) if u and r.message]
+    if msgs:
+        number = re.compile(r"(?<![A-Za-z])[-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
+        keys = [number.sub("#", m) for m in msgs]
+        key, c = Counter(keys).most_common(1)[0]
+        text += f"; most common message ({c} of {len(results)} profiles): {msgs[keys.index(key)]}"
+    return text
+
+
+def _closure(closed: bool | None, phi) -> tuple[bool, bool, str]:
+    """Whether the path is a closed loop, whether that was the default, and why (for the
+    summary line)."""
+    import numpy as np
+
+    if closed is not None:
+        return closed, False, "--closed" if closed else "--open"
+    if phi.size > 1:
+        # The span of the scan's φ plus one step (a full scan of n profiles covers
+        # 360° · (n − 1) / n of φ) reaches 350°.
+        span = float(np.degrees(np.ptp(phi) + np.median(np.abs(np.diff(phi)))))
+        if span >= 350:
+            return True, True, f"φ in meta/phi_deg covers {span:.0f}°"
+        return False, True, f"φ in meta/phi_deg covers {span:.0f}°, less than 350°"
+    return False, True, "no φ (meta/phi_deg) tells whether the scan goes round the joint"
+
+
 def seam(
     data: Path = typer.Argument(
-        ..., help="Scan dataset (.h5) with one pose per profile, in scan order."
+        ...,
+        help="The scan, in scan order: a dataset (.h5) with one pose per profile, or a profile "
+        "file (CSV long or wide, .npy) with --poses.",
     ),
     out: Path = typer.Option(..., "--out", "-o", help="Seam path CSV."),
+    poses: Path | None = typer.Option(
+        None,
+        "--poses",
+        help="Scanner poses T_world_sensor, mm: an (N, 4, 4) .npy, one per profile in the file's "
+        "order (needed for a profile file; replaces a dataset's).",
+    ),
     method: str = typer.Option("cnn", "--method", help="cnn | cnn-only | ransac | derivative."),
     model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or ONNX path."),
     spacing: float = typer.Option(2.0, "--spacing", min=0.01, help="Path step along the seam, mm."),
     closed: bool | None = typer.Option(
-        None, "--closed/--open", help="Closed loop (default: when the scan covers ≥ 350° of φ)."
+        None,
+        "--closed/--open",
+        help="Closed loop (default: when the scan's φ, meta/phi_deg, covers ≥ 350°; a scan "
+        "without φ, such as a profile file, is open unless --closed).",
     ),
     plot: Path | None = typer.Option(None, "--plot", help="Also draw the path (PNG)."),
     only_ok: bool = typer.Option(
@@ -270,11 +426,36 @@ def seam(
         "the seam unmeasured, mm. Default: write the path; its column support_mm says how far "
         "each station is from a measured profile.",
     ),
+    input_format: _ScanFormat = typer.Option(
+        _ScanFormat.auto, "--input-format", help="Format of DATA (auto: by its suffix)."
+    ),
+    x_pitch: float | None = typer.Option(None, "--x-pitch", help="Wide CSV: column pitch, mm."),
+    zero_invalid: bool = typer.Option(
+        False, "--zero-invalid", help="z = 0 marks an invalid point (scanCONTROL)."
+    ),
+    units: _Units = typer.Option(
+        _Units.auto,
+        "--units",
+        help="Units of the profiles (auto: metres when every |coordinate| < 1.5); poses are mm.",
+    ),
+    mirror: bool = typer.Option(
+        False, "--mirror", help="Scanner mounted the other way round (brace on +x)."
+    ),
+    groove_type: str | None = typer.Option(
+        None,
+        "--groove-type",
+        help="Groove type of a profile file for ransac / derivative (default: the dataset's, "
+        "else the model's, else tjoint).",
+    ),
 ) -> None:
     """Turn a scan of a joint into the robot's seam path: extract every profile's feature points,
     map them to world coordinates through the poses, fit smooth curves, and write the root-centre
     path with its tangent, approach direction, groove width and depth, and per station the
     distance to the nearest profile the fit used, where the path is measured rather than bridged.
+
+    The scan is a dataset file (.h5: profiles, pose, and meta/phi_deg to tell a closed loop), or
+    a profile file as `weldgroove extract` reads it with --poses POSES.npy; --zero-invalid,
+    --units and --mirror are extract's.
 
     Profiles with status ok and low_confidence are fitted (--only-ok: ok alone); the fit drops
     any profile whose points lie far from its neighbours' curve. On the demo joint the
@@ -287,22 +468,32 @@ def seam(
         import numpy as np
 
         from ..features import Status
-        from ..io.dataset import DatasetError, load_dataset
         from ..seam import fit_seam, path_deviation, to_world
 
-        try:
-            ds = load_dataset(data)
-        except DatasetError as exc:
-            raise UserError(str(exc)) from None
-        if len(ds) == 0:
-            raise UserError(f"{data}: the dataset holds no profiles")
-        joints = np.unique(ds.meta["joint_id"]) if "joint_id" in ds.meta else []
+        check_output_file(out, data, "seam path")
+        check_output_file(out, poses, "seam path")
+        if plot is not None:
+            if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+                raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
+            check_output_file(plot, data, "image", "--plot")
+        if method not in ("cnn", "cnn-only", "ransac", "derivative"):
+            raise UserError(f"unknown --method {method!r}; use cnn, cnn-only, ransac or derivative")
+        if groove_type is not None:
+            from ..grooves import get_groove
+
+            try:
+                get_groove(groove_type)
+            except ValueError as exc:
+                raise UserError(f"--groove-type: {exc}") from None
+        scan = _read_scan(data, poses, input_format.value, x_pitch, zero_invalid, units.value)
+        n = len(scan.profiles)
+        joints = np.unique(scan.meta["joint_id"]) if "joint_id" in scan.meta else []
         if len(joints) > 1:
             raise UserError(
                 f"{data}: profiles of {len(joints)} joints (meta joint_id); a seam path is fitted "
                 "to the scan of one joint (weldgroove simulate --scan full|sector)"
             )
-        phi = np.radians(np.asarray(ds.meta.get("phi_deg", []), float))
+        phi = np.radians(np.asarray(scan.meta.get("phi_deg", []), float))
         phi = np.unwrap(phi[np.isfinite(phi)])  # the scan's φ, radians, its known values
         steps = np.diff(phi)
         steps = steps[steps != 0]
@@ -312,14 +503,16 @@ def seam(
                 f"{data}: φ (meta phi_deg) runs against the scan's direction at {back:.0%} of the "
                 "steps between profiles: the profiles are not in scan order"
             )
-        check_output_file(out, data, "seam path")
-        if plot is not None:
-            if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-                raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
-            check_output_file(plot, data, "image", "--plot")
-            plot.parent.mkdir(parents=True, exist_ok=True)
-        if method not in ("cnn", "cnn-only", "ransac", "derivative"):
-            raise UserError(f"unknown --method {method!r}; use cnn, cnn-only, ransac or derivative")
+        fin = np.isfinite(scan.pose).all(axis=(1, 2))
+        if fin.sum() > 1 and np.abs(scan.pose[fin] - scan.pose[fin][0]).max() < 1e-9:
+            same = " (the identity)" if np.allclose(scan.pose[fin][0], np.eye(4)) else ""
+            raise UserError(
+                f"{data}: all {int(fin.sum())} profiles have the same pose{same}: no scan to "
+                "follow; give each profile's pose T_world_sensor with --poses POSES.npy"
+            )
+        if scan.groove_type is not None and groove_type not in (None, scan.groove_type):
+            raise UserError(f"{data}: a {scan.groove_type} dataset, --groove-type is {groove_type}")
+        groove = scan.groove_type or groove_type
         net = None
         if method.startswith("cnn"):
             from ..model.runtime import ModelError, OnnxGrooveModel
@@ -328,37 +521,81 @@ def seam(
                 net = OnnxGrooveModel.load(model)
             except ModelError as exc:
                 raise UserError(str(exc).splitlines()[0]) from None
-            if net.groove_type != ds.groove_type:
+            if groove is not None and net.groove_type != groove:
+                what = "scan" if scan.groove_type is not None else "scan (--groove-type)"
                 raise UserError(
-                    f"{data}: a {ds.groove_type} scan, the model {model!r} is for {net.groove_type}"
+                    f"{data}: a {groove} {what}, the model {model!r} is for {net.groove_type}"
                 )
-        if closed is None:
-            # The span of the scan's φ plus one step (a full scan of n profiles covers
-            # 360° · (n − 1) / n of φ) reaches 350°.
-            span = np.ptp(phi) + np.median(np.abs(np.diff(phi))) if phi.size > 1 else 0.0
-            closed = bool(span >= np.radians(350))
-        results = _run_methods(ds.profiles, [method], net, ds.groove_type, 0)[method]
+            groove = net.groove_type
+        groove = groove or "tjoint"
+        closed, default_closure, why = _closure(closed, phi)
+        if plot is not None:
+            plot.parent.mkdir(parents=True, exist_ok=True)
+        read_as = scan.units if scan.units == "mm" else "metres, scaled to mm"
+        extras = (", z = 0 invalid" if zero_invalid else "") + (", mirrored" if mirror else "")
+        typer.echo(
+            f"{n} profiles from {data} ({scan.fmt}, {read_as}{extras}); poses: {scan.poses_from}",
+            err=True,
+        )
+        if not zero_invalid:
+            z = scan.profiles[..., 1]
+            n_zero = int(np.count_nonzero(z == 0))
+            if n_zero and n_zero >= 0.01 * np.count_nonzero(np.isfinite(z)):
+                typer.echo(
+                    f"note: {n_zero} points in {int(np.count_nonzero((z == 0).any(axis=1)))} "
+                    "profiles have z = 0 exactly: if the scanner reports no reflection as z = 0 "
+                    "(scanCONTROL), --zero-invalid marks them invalid",
+                    err=True,
+                )
+        results = _extract_scan(scan.profiles, method, net, groove, mirror)
         pts = np.stack([r.points for r in results])
         ok = np.array([r.status is Status.OK for r in results])
         low = np.array([r.status is Status.LOW_CONFIDENCE for r in results])
         valid = ok if only_ok else ok | low
-        typer.echo(f"fitting the seam path to {int(valid.sum())} profiles …", err=True)
+        fitted = "ok (--only-ok)" if only_ok else "ok or low_confidence"
         try:
-            path = fit_seam(to_world(pts, ds.pose), valid=valid, closed=closed, spacing_mm=spacing)
+            world = to_world(pts, scan.pose)
         except ValueError as exc:
             raise UserError(f"{data}: {exc}") from None
+        usable = valid & np.isfinite(world).all(axis=(1, 2))
+        if usable.sum() < 8:
+            no_pose = int(np.count_nonzero(valid & ~fin))
+            raise UserError(
+                f"{data}: a seam path needs at least 8 usable profiles ({fitted}, with a pose), "
+                f"got {int(usable.sum())} of {n}"
+                + (f" ({no_pose} {fitted} without a finite pose)" if no_pose else "")
+                + f"; {_status_reasons(results, ~usable)}"
+            )
+        typer.echo(f"fitting the seam path to {int(usable.sum())} profiles …", err=True)
+        try:
+            path = fit_seam(world, valid=valid, closed=closed, spacing_mm=spacing)
+        except ValueError as exc:
+            reasons = f"; {_status_reasons(results, ~usable)}" if "usable" in str(exc) else ""
+            raise UserError(f"{data}: {exc}{reasons}") from None
         if max_gap is not None and path.max_gap_mm > max_gap:
             raise UserError(
-                f"{data}: the {path.used.sum()} profiles the fit used (of {len(ds)}) leave "
+                f"{data}: the {path.used.sum()} profiles the fit used (of {n}) leave "
                 f"{path.max_gap_mm:.0f} mm of the seam unmeasured, more than --max-gap "
                 f"{max_gap:g} mm; nothing written"
             )
         _write_seam(path, out)
-        kind = "closed" if closed else "open"
+        if closed:
+            kind = f"closed loop: {why}"
+        else:
+            kind = f"open path: {why}"
+            if default_closure:
+                step = path.s[-1] / max(int(path.used.sum()) - 1, 1)
+                ends = float(np.linalg.norm(path.root[-1] - path.root[0]))
+                if ends <= 3 * step and path.s[-1] > 20 * ends:
+                    kind += (
+                        f"; its ends lie {ends:.1f} mm apart, {ends / step:.1f} profile steps, "
+                        "as a loop's would"
+                    )
+                kind += "; --closed fits a closed loop"
         n_ok = int(np.count_nonzero(path.used & ok))
         typer.echo(
             f"wrote {len(path.s)} stations over {path.s[-1]:.0f} mm ({kind}) "
-            f"from {path.used.sum()} of {len(ds)} profiles ({n_ok} ok, "
+            f"from {path.used.sum()} of {n} profiles ({n_ok} ok, "
             f"{path.used.sum() - n_ok} low_confidence) to {out}"
         )
         far = int(np.count_nonzero(path.support_mm > _FAR_MM))
@@ -367,13 +604,14 @@ def seam(
             f"spline); {far} of {len(path.s)} stations lie more than {_FAR_MM:g} mm from a used "
             "profile (column support_mm)"
         )
-        truth = to_world(ds.features, ds.pose)
-        if np.isfinite(truth[:, 2]).all(axis=1).sum() >= len(ds) // 2:
-            dev = path_deviation(path, truth[:, 2])
-            typer.echo(
-                f"root-centre path vs simulated truth: rms {dev['rms_mm']:.3f} mm, "
-                f"p95 {dev['p95_mm']:.3f} mm, max {dev['max_mm']:.3f} mm"
-            )
+        if scan.truth is not None:
+            truth = to_world(scan.truth, scan.pose)
+            if np.isfinite(truth[:, 2]).all(axis=1).sum() >= n // 2:
+                dev = path_deviation(path, truth[:, 2])
+                typer.echo(
+                    f"root-centre path vs simulated truth: rms {dev['rms_mm']:.3f} mm, "
+                    f"p95 {dev['p95_mm']:.3f} mm, max {dev['max_mm']:.3f} mm"
+                )
         if plot is not None:
             _plot_seam(path, plot)
             typer.echo(f"wrote {plot}")
