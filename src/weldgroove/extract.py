@@ -522,6 +522,18 @@ def decide_status(
         return Status.CORRECTION_REJECTED, corr.reason
     if all(corr.coverage[s] < params.min_side_coverage for s in sides):
         names = " and ".join(sides)
+        if corr.labels is not None:
+            # Points lie between the corners, but too few for a fit outside the guard bands (a
+            # coarse profile: 128 columns put 0.8 mm between points): not a missed groove.
+            seg = groove.segment_names
+            counts = np.bincount(corr.labels[corr.labels >= 0], minlength=len(seg))
+            held = [int(counts[seg.index(s)]) for s in sides]
+            if min(held) >= 2:
+                return Status.LOW_CONFIDENCE, (
+                    f"the groove's {names} hold {', '.join(map(str, held))} points, too few to fit "
+                    f"outside the corners' guard bands ({params.correction.min_segment_points} "
+                    "each): a profile this coarse does not fix the inner corners"
+                )
         return Status.NO_GROOVE, f"no points on the groove's {names}: the profile misses the groove"
     rows = corr.points.tolist()  # Python floats: the same arithmetic, without numpy scalars
     (ax, az), (bx, bz), (cx, cz) = rows[0], rows[-1], rows[2]

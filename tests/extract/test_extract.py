@@ -516,6 +516,24 @@ def test_a_corner_without_points_beside_it_must_agree_with_the_network(groove):
         assert f"segment {seg} has no points within 3.0 mm of P{k + 1}" in msg
 
 
+def test_a_groove_too_coarse_to_fit_is_not_said_to_be_missed(groove):
+    """No fit on the bevel or the bead (coverage 0) while points lie between their corners — a
+    coarse profile, 128 columns: 0.8 mm apart — is low_confidence saying so; only without points
+    there is it no_groove, "the profile misses the groove"."""
+    corr, judge = _judge(groove)
+    empty = {**corr.coverage, "bevel": 0.0, "bead": 0.0}
+    labels = corr.labels.copy()
+    bevel, bead = np.flatnonzero(labels == 1), np.flatnonzero(labels == 2)
+    labels[bevel[3:]] = -1
+    labels[bead[4:]] = -1  # 3 and 4 points left
+    status, msg = judge(coverage=empty, labels=labels)
+    assert status is Status.LOW_CONFIDENCE
+    assert "bevel and bead hold 3, 4 points, too few to fit" in msg
+    labels[np.isin(labels, (1, 2))] = -1
+    status, msg = judge(coverage=empty, labels=labels)
+    assert status is Status.NO_GROOVE and "misses the groove" in msg
+
+
 def test_a_bead_fitted_short_of_or_beyond_its_corners_is_not_ok(groove):
     """Bead points spanning less than min_bead_extent (0.5) of the chord P2-P4 leave a toe
     extrapolated along the bead (a dropout over it); more than max_bead_extent (1.3): points of
