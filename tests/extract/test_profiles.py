@@ -31,9 +31,9 @@ def test_csv_long_with_vendor_conventions(tmp_path):
         "profile,x,z,intensity\n"
         "scan-1,-1.0,250.0,10\n"
         "scan-1,0.0,,0\n"  # empty: invalid
-        "scan-2,5.0,251.0,3\n"
         "scan-1,1.0,inf,0\n"  # ROS: +Inf = no point
         "scan-1,2.0,0,0\n"  # SDK: z = 0 = no point (with zero_invalid)
+        "scan-2,5.0,251.0,3\n"
         "scan-2,6.0,NaN,3\n"
     )
     ps = read_profiles(f, zero_invalid=True)
@@ -43,6 +43,10 @@ def test_csv_long_with_vendor_conventions(tmp_path):
     assert np.isnan(ps.profiles[0, 1:]).all()
     np.testing.assert_array_equal(ps.profiles[1, 0], [5.0, 251.0])
     assert np.isnan(ps.profiles[1, 1:]).all()  # NaN and padding
+    assert ps.notes == (
+        "1 of 2 profiles hold fewer points than the longest (4): a long CSV should list invalid "
+        "points too (empty or nan); their columns are padded at the end",
+    )
     kept = read_profiles(f, zero_invalid=False)
     np.testing.assert_array_equal(kept.profiles[0, 3], [2.0, 0.0])
 
@@ -61,11 +65,21 @@ def test_csv_long_in_metres_is_scaled(tmp_path):
 
 def test_csv_wide_with_pitch_and_zero_invalid(tmp_path):
     f = tmp_path / "wide.csv"
-    f.write_text("z0,z1,z2,z3\n250,0,251,inf\n252,253,,254\n")
+    f.write_text(
+        ",".join(f"z{j}" for j in range(16))
+        + "\n250,0,251,inf"
+        + ",252" * 12
+        + "\n252,253,,254"
+        + ",255" * 12
+        + "\n"
+    )
     ps = read_profiles(f, x_pitch=0.5, zero_invalid=True)
-    assert ps.fmt == "csv-wide" and ps.profiles.shape == (2, 4, 2)
-    np.testing.assert_allclose(ps.profiles[0, :, 0], [-0.75, np.nan, 0.25, np.nan])
-    np.testing.assert_allclose(ps.profiles[1, :, 0], [-0.75, -0.25, np.nan, 0.75])
+    assert ps.fmt == "csv-wide" and ps.profiles.shape == (2, 16, 2) and ps.notes == ()
+    # x_j = (j - 7.5) * 0.5, exact
+    np.testing.assert_array_equal(ps.profiles[0, :4, 0], [-3.75, np.nan, -2.75, np.nan])
+    np.testing.assert_array_equal(ps.profiles[1, :4, 0], [-3.75, -3.25, np.nan, -2.25])
+    np.testing.assert_array_equal(ps.profiles[1, :4, 1], [252, 253, np.nan, 254])
+    assert ps.profiles[0, -1, 0] == 3.75
     with pytest.raises(ProfileFileError, match="x-pitch"):
         read_profiles(f)
 
@@ -84,18 +98,20 @@ def test_csv_wide_rows_keep_their_places(tmp_path):
     assert ps.profiles[0, 0, 0] == pytest.approx(-31.95)  # (0 - 639 / 2) * 0.1: no 641st column
     # One mistyped value in the first row is reported, not taken for a header.
     bad = tmp_path / "typo.csv"
-    bad.write_text("250,25o.5,251\n250,251,252\n")
+    bad.write_text("250,25o.5" + ",251" * 14 + "\n" + "250," * 15 + "252\n")
     with pytest.raises(ProfileFileError, match=r"typo.csv:1: column 2 value '25o.5'"):
         read_profiles(bad, x_pitch=0.1)
 
 
 def test_csv_wide_in_metres_keeps_the_pitch_in_mm(tmp_path):
     f = tmp_path / "m.csv"
-    f.write_text("0.250,0.2505,0.251\n")
+    z = 0.25 + 0.0005 * np.abs(np.arange(17) - 8)  # 17 values: x_j = (j - 8) * 0.5 mm
+    f.write_text(",".join(f"{v:.4f}" for v in z) + "\n")
     for units in ("auto", "m"):
         ps = read_profiles(f, x_pitch=0.5, units=units)
         assert ps.units == "m"
-        np.testing.assert_allclose(ps.profiles[0], [[-0.5, 250.0], [0.0, 250.5], [0.5, 251.0]])
+        np.testing.assert_allclose(ps.profiles[0, :, 0], (np.arange(17) - 8) * 0.5, atol=1e-12)
+        np.testing.assert_allclose(ps.profiles[0, :, 1], z * 1000.0, atol=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -122,13 +138,21 @@ def test_csv_long_as_spreadsheets_write_it(tmp_path, name, text):
 
 def test_csv_wide_with_semicolons_and_decimal_commas(tmp_path):
     path = tmp_path / "wide.csv"
-    path.write_text("z1;z2;z3\n250,5;251,25;\n0;252;253,75\n")
-    ps = read_profiles(path, x_pitch=0.5, zero_invalid=True, units="mm")
-    assert ps.fmt == "csv-wide"
-    np.testing.assert_array_equal(
-        ps.profiles[..., 1], [[250.5, 251.25, np.nan], [np.nan, 252, 253.75]]
+    # 17 columns z1..z17 (x_j = (j - 8) * 0.5): the last is an empty cell the header names, so
+    # it is an invalid point, not a closing delimiter.
+    path.write_text(
+        ";".join(f"z{j}" for j in range(1, 18))
+        + "\n250,5;251,25"
+        + ";252" * 14
+        + ";\n0;252;253,75"
+        + ";254" * 14
+        + "\n"
     )
-    np.testing.assert_array_equal(ps.profiles[1, :, 0], [np.nan, 0.0, 0.5])  # x pitch 0.5, centred
+    ps = read_profiles(path, x_pitch=0.5, zero_invalid=True, units="mm")
+    assert ps.fmt == "csv-wide" and ps.profiles.shape == (2, 17, 2)
+    np.testing.assert_array_equal(ps.profiles[0, [0, 1, -1], 1], [250.5, 251.25, np.nan])
+    np.testing.assert_array_equal(ps.profiles[1, :3, 1], [np.nan, 252, 253.75])
+    np.testing.assert_array_equal(ps.profiles[1, :3, 0], [np.nan, -3.5, -3.0])  # centred
     bad = tmp_path / "bad.csv"
     bad.write_text("profile;x;z\na;1,2,3;250\n")
     with pytest.raises(ProfileFileError, match=r"bad.csv:2: x value '1,2,3' is not a number"):

@@ -35,6 +35,15 @@ class Units(str, Enum):
     m = "m"
 
 
+class ProfileUnits(str, Enum):
+    """Units of a profile file's coordinates (labels: :class:`Units`)."""
+
+    auto = "auto"
+    mm = "mm"
+    m = "m"
+    um = "um"
+
+
 class Method(str, Enum):
     cnn = "cnn"
     cnn_only = "cnn-only"
@@ -121,7 +130,12 @@ def _summary(results, console, title: str) -> None:
     console.print(f"median time per profile: {_median_ms(results):.3f} ms")
 
 
-def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
+def _plot(profiles, results, names, out_dir: Path, limit: int, max_abs: float = 1.0e4) -> int:
+    """Draw the first ``limit`` profiles: the points the extractor took as valid (finite and
+    within ±``max_abs``, its ``max_abs_mm``), noise, the initial estimate, the feature points and
+    the status with its reason (wrapped to the figure's width)."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -135,8 +149,10 @@ def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
         if done >= limit:
             break
         fig, ax = plt.subplots(figsize=(7, 4))
-        ok = np.isfinite(p).all(axis=1)
-        noise = np.asarray(r.noise_mask, bool) & ok
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(p).all(axis=1) & (np.abs(p) <= max_abs).all(axis=1)
+        noise = np.asarray(r.noise_mask, bool)
+        noise = noise & ok if noise.shape == ok.shape else np.zeros_like(ok)
         ax.plot(p[ok & ~noise, 0], p[ok & ~noise, 1], ".", ms=2, color="0.2", label="profile")
         if noise.any():
             ax.plot(p[noise, 0], p[noise, 1], ".", ms=3, color="0.65", label="noise")
@@ -148,10 +164,8 @@ def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("z [mm]")
-        ax.set_title(
-            f"profile {name}: {r.status.value}" + (f" — {r.message}" if r.message else ""),
-            fontsize=8,
-        )
+        title = f"profile {name}: {r.status.value}" + (f" — {r.message}" if r.message else "")
+        ax.set_title(textwrap.fill(title, 100), fontsize=8)
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(name))
@@ -162,6 +176,43 @@ def _plot(profiles, results, names, out_dir: Path, limit: int) -> int:
         plt.close(fig)
         done += 1
     return done
+
+
+_X_PITCH_HELP = (
+    "Wide CSV: column pitch, mm; negative when x falls along the columns. The z values must lie "
+    "on a uniform x grid centred on the optical axis (vendor-resampled); raw columns of a "
+    "fan-geometry scanner need their own x (a long CSV, or an x row)."
+)
+_SKIP_HELP = "Wide CSV: leading columns that hold no z values (timestamp, encoder)."
+_INVALID_HELP = "z equal to this value marks an invalid point (repeat for several), e.g. -999.9999."
+_MIRROR_HELP = (
+    "Scanner mounted the other way round (brace on +x). Not for a file whose columns run from +x "
+    "to -x: give that a negative --x-pitch."
+)
+
+
+def _read(input: Path, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units):
+    """read_profiles with the CLI's options; its notes printed, one line each."""
+    from ..io.profiles import ProfileFileError, read_profiles
+
+    bad = [v for v in invalid_value or () if not math.isfinite(v)]
+    if bad:
+        raise UserError(f"--invalid-value must be a finite number, got {bad[0]}")
+    try:
+        ps = read_profiles(
+            input,
+            fmt=input_format.value,
+            x_pitch=x_pitch,
+            zero_invalid=zero_invalid,
+            units=units.value,
+            invalid_values=tuple(invalid_value or ()),
+            skip_columns=skip_columns,
+        )
+    except ProfileFileError as exc:
+        raise UserError(str(exc)) from None
+    for note in ps.notes:
+        typer.echo(f"note: {input}: {note}", err=True)
+    return ps
 
 
 def extract(
@@ -177,12 +228,16 @@ def extract(
     plot_limit: int = typer.Option(50, "--plot-limit", min=0, help="Plot at most this many."),
     fmt: OutputFormat = typer.Option(OutputFormat.auto, "--format", help="Output format."),
     input_format: InputFormat = typer.Option(InputFormat.auto, "--input-format"),
-    x_pitch: float | None = typer.Option(None, "--x-pitch", help="Wide CSV: column pitch, mm."),
+    x_pitch: float | None = typer.Option(None, "--x-pitch", help=_X_PITCH_HELP),
+    skip_columns: int = typer.Option(0, "--skip-columns", min=0, help=_SKIP_HELP),
     zero_invalid: bool = typer.Option(
         False, "--zero-invalid", help="z = 0 marks an invalid point."
     ),
-    units: Units = typer.Option(Units.auto, "--units", help="Input units (auto: see docs)."),
-    mirror: bool = typer.Option(False, "--mirror", help="Scanner mounted the other way round."),
+    invalid_value: list[float] | None = typer.Option(None, "--invalid-value", help=_INVALID_HELP),
+    units: ProfileUnits = typer.Option(
+        ProfileUnits.auto, "--units", help="Input units (auto: see docs)."
+    ),
+    mirror: bool = typer.Option(False, "--mirror", help=_MIRROR_HELP),
     groove_type: str = typer.Option("tjoint", "--groove-type", help="For the baselines."),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
@@ -193,22 +248,13 @@ def extract(
     with user_errors():
         from rich.console import Console
 
-        from ..io.profiles import ProfileFileError, read_profiles, write_features
+        from ..io.profiles import write_features
 
         console = Console(stderr=True, quiet=not progress)
         check_output_file(out, input, "features")
         if plot is not None and plot.exists() and not plot.is_dir():
             raise UserError(f"--plot {plot} is a file; name a directory for the plots")
-        try:
-            ps = read_profiles(
-                input,
-                fmt=input_format.value,
-                x_pitch=x_pitch,
-                zero_invalid=zero_invalid,
-                units=units.value,
-            )
-        except ProfileFileError as exc:
-            raise UserError(str(exc)) from None
+        ps = _read(input, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units)
         fx = _build(method.value, model, groove_type, mirror)
         fx_groove = getattr(getattr(fx, "groove", None), "name", None)
         if ps.groove_type is not None and fx_groove is not None and ps.groove_type != fx_groove:
@@ -229,7 +275,8 @@ def extract(
         )
         _summary(results, Console(stderr=True), f"weldgroove extract --method {method.value}")
         if plot is not None:
-            n = _plot(ps.profiles, results, ps.names, plot, plot_limit)
+            max_abs = getattr(getattr(fx, "params", None), "max_abs_mm", 1.0e4)
+            n = _plot(ps.profiles, results, ps.names, plot, plot_limit, float(max_abs))
             Console(stderr=True).print(f"{n} plots in {plot}")
 
 
@@ -364,11 +411,15 @@ def import_(
         None, "--poses", help="T_world_sensor per profile, (N, 4, 4) .npy (default identity)."
     ),
     input_format: InputFormat = typer.Option(InputFormat.auto, "--input-format"),
-    x_pitch: float | None = typer.Option(None, "--x-pitch", help="Wide CSV: column pitch, mm."),
+    x_pitch: float | None = typer.Option(None, "--x-pitch", help=_X_PITCH_HELP),
+    skip_columns: int = typer.Option(0, "--skip-columns", min=0, help=_SKIP_HELP),
     zero_invalid: bool = typer.Option(
         False, "--zero-invalid", help="z = 0 marks an invalid point."
     ),
-    units: Units = typer.Option(Units.auto, "--units", help="Profile units (auto: see docs)."),
+    invalid_value: list[float] | None = typer.Option(None, "--invalid-value", help=_INVALID_HELP),
+    units: ProfileUnits = typer.Option(
+        ProfileUnits.auto, "--units", help="Profile units (auto: see docs)."
+    ),
     label_units: Units = typer.Option(Units.auto, "--label-units", help="Units of the labels."),
     mirror: bool = typer.Option(
         False, "--mirror", help="Scanner mounted the other way round: x → −x of everything."
@@ -393,7 +444,7 @@ def import_(
 
         from ..grooves import GROOVES
         from ..io.importing import import_labelled, read_poses
-        from ..io.profiles import ProfileFileError, read_features, read_profiles
+        from ..io.profiles import ProfileFileError, read_features
 
         if groove_type not in GROOVES:
             raise UserError(f"--groove-type {groove_type!r}: choose one of {', '.join(GROOVES)}")
@@ -401,14 +452,8 @@ def import_(
             raise UserError(f"--max-gap must be a positive distance in mm, got {max_gap}")
         check_output_file(out, input, "dataset")
         check_output_file(out, labels, "dataset")
+        ps = _read(input, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units)
         try:
-            ps = read_profiles(
-                input,
-                fmt=input_format.value,
-                x_pitch=x_pitch,
-                zero_invalid=zero_invalid,
-                units=units.value,
-            )
             table = read_features(labels)
             pose = None if poses is None else read_poses(poses, len(ps.profiles))
             summary = import_labelled(
