@@ -7,13 +7,13 @@ import os
 import tempfile
 import time
 from dataclasses import dataclass
-from enum import Enum
 from pathlib import Path
 from typing import Any
 
 import typer
 
 from ._common import UserError, check_output_file, user_errors
+from ._extract import _INVALID_HELP, _SKIP_HELP, _X_PITCH_HELP, InputFormat, ProfileUnits
 
 
 def _simulate(
@@ -247,20 +247,6 @@ def _demo_seam(ds, results, out: Path) -> str:
     )
 
 
-class _ScanFormat(str, Enum):
-    auto = "auto"
-    csv_long = "csv-long"
-    csv_wide = "csv-wide"
-    npy = "npy"
-    h5 = "h5"
-
-
-class _Units(str, Enum):
-    auto = "auto"
-    mm = "mm"
-    m = "m"
-
-
 @dataclass(frozen=True, eq=False)
 class _Scan:
     """One joint's scan as ``seam`` fits it.
@@ -287,6 +273,8 @@ def _read_scan(
     x_pitch: float | None,
     zero_invalid: bool,
     units: str,
+    invalid_values: tuple[float, ...] = (),
+    skip_columns: int = 0,
 ) -> _Scan:
     """The scan of ``seam``: a dataset file (profiles with their poses), or a profile file that
     ``read_profiles`` reads with its poses from ``--poses``; ``--poses`` replaces a dataset's."""
@@ -317,13 +305,27 @@ def _read_scan(
                 raise UserError(f"{data}: the dataset holds no profiles")
             # A dataset is mm by its schema; a copy in metres (or with z = 0 for "no point") is
             # brought to the convention as a profile file is.
-            profiles, got = apply_conventions(ds.profiles, zero_invalid=zero_invalid, units=units)
+            if skip_columns or x_pitch is not None:
+                raise UserError(f"{data}: --x-pitch and --skip-columns are for a wide CSV")
+            profiles, got = apply_conventions(
+                ds.profiles, zero_invalid=zero_invalid, units=units, invalid_values=invalid_values
+            )
             truth, _ = apply_conventions(ds.features, units="auto")  # mm unless all < 1.5
             pose, poses_from = ds.pose, "the dataset"
             if poses is not None:
                 pose, poses_from = read_poses(poses, len(ds)), f"{poses} (not the dataset's)"
             return _Scan(profiles, pose, ds.meta, truth, ds.groove_type, "h5", got, poses_from)
-        ps = read_profiles(data, fmt=fmt, x_pitch=x_pitch, zero_invalid=zero_invalid, units=units)
+        ps = read_profiles(
+            data,
+            fmt=fmt,
+            x_pitch=x_pitch,
+            zero_invalid=zero_invalid,
+            units=units,
+            invalid_values=invalid_values,
+            skip_columns=skip_columns,
+        )
+        for note in ps.notes:
+            typer.echo(f"note: {data}: {note}", err=True)
         pose = read_poses(poses, len(ps))  # type: ignore[arg-type]
     except ProfileFileError as exc:
         raise UserError(str(exc)) from None
@@ -426,15 +428,17 @@ def seam(
         "the seam unmeasured, mm. Default: write the path; its column support_mm says how far "
         "each station is from a measured profile.",
     ),
-    input_format: _ScanFormat = typer.Option(
-        _ScanFormat.auto, "--input-format", help="Format of DATA (auto: by its suffix)."
+    input_format: InputFormat = typer.Option(
+        InputFormat.auto, "--input-format", help="Format of DATA (auto: by its suffix)."
     ),
-    x_pitch: float | None = typer.Option(None, "--x-pitch", help="Wide CSV: column pitch, mm."),
+    x_pitch: float | None = typer.Option(None, "--x-pitch", help=_X_PITCH_HELP),
+    skip_columns: int = typer.Option(0, "--skip-columns", min=0, help=_SKIP_HELP),
     zero_invalid: bool = typer.Option(
         False, "--zero-invalid", help="z = 0 marks an invalid point (scanCONTROL)."
     ),
-    units: _Units = typer.Option(
-        _Units.auto,
+    invalid_value: list[float] | None = typer.Option(None, "--invalid-value", help=_INVALID_HELP),
+    units: ProfileUnits = typer.Option(
+        ProfileUnits.auto,
         "--units",
         help="Units of the profiles (auto: metres when every |coordinate| < 1.5); poses are mm.",
     ),
@@ -485,7 +489,16 @@ def seam(
                 get_groove(groove_type)
             except ValueError as exc:
                 raise UserError(f"--groove-type: {exc}") from None
-        scan = _read_scan(data, poses, input_format.value, x_pitch, zero_invalid, units.value)
+        scan = _read_scan(
+            data,
+            poses,
+            input_format.value,
+            x_pitch,
+            zero_invalid,
+            units.value,
+            tuple(invalid_value or ()),
+            skip_columns,
+        )
         n = len(scan.profiles)
         joints = np.unique(scan.meta["joint_id"]) if "joint_id" in scan.meta else []
         if len(joints) > 1:
@@ -531,7 +544,9 @@ def seam(
         closed, default_closure, why = _closure(closed, phi)
         if plot is not None:
             plot.parent.mkdir(parents=True, exist_ok=True)
-        read_as = scan.units if scan.units == "mm" else "metres, scaled to mm"
+        read_as = {"mm": "mm", "m": "metres, scaled to mm", "um": "µm, scaled to mm"}.get(
+            scan.units, scan.units
+        )
         extras = (", z = 0 invalid" if zero_invalid else "") + (", mirrored" if mirror else "")
         typer.echo(
             f"{n} profiles from {data} ({scan.fmt}, {read_as}{extras}); poses: {scan.poses_from}",
