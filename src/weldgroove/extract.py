@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -62,6 +63,7 @@ __all__ = [
     "FeatureExtractor",
     "InitialEstimator",
     "decide_status",
+    "load_params",
     "make_extractor",
     "prepare_profile",
 ]
@@ -239,6 +241,33 @@ class ExtractorParams:
     max_last_move_mm: float = 0.1
     retry_shift_mm: float = 0.0
     spike_mm: float = 150.0
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> ExtractorParams:
+        """Settings from a mapping of field names (``correction``: a mapping of
+        :class:`~weldgroove.correct.CorrectionParams` fields); fields not given keep their
+        defaults. Raises ValueError naming an unknown field and the known ones."""
+        if not isinstance(d, Mapping):
+            raise ValueError(f"extractor settings must be a mapping, got {type(d).__name__}")
+        d = dict(d)
+        corr = d.pop("correction", None) or {}
+        if not isinstance(corr, Mapping):
+            raise ValueError(f"'correction' must be a mapping, got {type(corr).__name__}")
+        for owner, given in ((cls, d), (CorrectionParams, corr)):
+            known = {f.name for f in fields(owner)} - {"correction"}
+            unknown = sorted(set(given) - known)
+            if unknown:
+                where = "correction." if owner is CorrectionParams else ""
+                raise ValueError(
+                    f"unknown setting {where + unknown[0]!r}; {owner.__name__} has "
+                    + ", ".join(sorted(known))
+                )
+        return cls(correction=CorrectionParams(**corr), **d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as plain values (``correction`` a nested mapping): what
+        :meth:`from_dict` and ``--params FILE.yaml`` read."""
+        return asdict(self)
 
     def __post_init__(self) -> None:
         own = "ExtractorParams"
@@ -1009,12 +1038,61 @@ class FeatureExtractor:
         )
 
 
+def _yaml_numbers(d: dict, defaults: Any) -> dict:
+    """``d`` with strings that spell a number turned into floats where the field is numeric."""
+    out = dict(d)
+    for k, v in d.items():
+        default = getattr(defaults, k, None)
+        if (
+            isinstance(v, str)
+            and isinstance(default, (int, float))
+            and not isinstance(default, bool)
+        ):
+            try:
+                out[k] = float(v)
+            except ValueError:
+                pass
+    return out
+
+
+def load_params(path: str | Path) -> ExtractorParams:
+    """:class:`ExtractorParams` from a YAML file of the fields to change, e.g.::
+
+        max_apex_gap_mm: 4.0      # open roots with gaps up to ~4 mm at 30° bevels stay ok
+        max_bead_rms_mm: 0.07
+        correction:
+          max_shift_mm: 4.0
+
+    Raises ValueError with the file's name for a missing or unreadable file, an unknown field or
+    an out-of-range value.
+    """
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ValueError(f"{path}: not a readable YAML file ({str(exc).splitlines()[0]})") from None
+    if isinstance(data, dict):
+        # PyYAML reads YAML 1.1, where 1e6 (no decimal point or no exponent sign) is a string
+        data = _yaml_numbers(data, ExtractorParams())
+        if isinstance(data.get("correction"), dict):
+            data["correction"] = _yaml_numbers(data["correction"], CorrectionParams())
+    try:
+        return ExtractorParams.from_dict(data or {})
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {str(exc).splitlines()[0]}") from None
+
+
 def make_extractor(
     method: str,
     model: InitialEstimator | str | None = None,
     groove_type: str = "tjoint",
     mirror: bool = False,
     seed: int = 0,
+    params: ExtractorParams | None = None,
 ) -> Any:
     """An extractor for a method name, all with ``__call__(profile)`` and ``.batch(profiles)``.
 
@@ -1031,6 +1109,9 @@ def make_extractor(
         Scanner mounted the other way round (every method).
     seed : int
         RANSAC hypothesis seed.
+    params : ExtractorParams, optional
+        Status thresholds and correction settings of the CNN methods (the baselines keep their
+        own).
 
     Raises
     ------
@@ -1042,7 +1123,7 @@ def make_extractor(
             from .model.runtime import OnnxGrooveModel
 
             model = OnnxGrooveModel.load("tjoint-v1" if model is None else model)
-        return FeatureExtractor(model=model, method=method, mirror=mirror)
+        return FeatureExtractor(model=model, method=method, mirror=mirror, params=params)
     if method in ("ransac", "ransac-conventional"):
         from .baselines import RansacExtractor
 

@@ -602,6 +602,67 @@ def test_an_unseen_closed_v_bottom_is_not_ok(make_vgroove):
     assert status is Status.OK, msg
 
 
+def test_settings_from_a_mapping_or_a_yaml_file(tmp_path):
+    """ExtractorParams.from_dict / load_params (the CLI's --params FILE.yaml): the fields given
+    change, the rest keep their defaults; to_dict round-trips; an unknown field or a value out
+    of range is a ValueError naming the file and the field."""
+    from weldgroove.extract import load_params
+
+    prm = ExtractorParams.from_dict({"max_apex_gap_mm": 4.0, "correction": {"max_shift_mm": 4}})
+    assert prm.max_apex_gap_mm == 4.0 and prm.correction.max_shift_mm == 4.0
+    assert prm.min_coverage == ExtractorParams().min_coverage
+    assert ExtractorParams.from_dict(prm.to_dict()) == prm
+    f = tmp_path / "cell.yaml"
+    f.write_text("max_bead_rms_mm: 0.07\nmax_apex_gap_mm: 1e6\ncorrection:\n  max_iter: 20\n")
+    got = load_params(f)  # 1e6 is a string to YAML 1.1 (PyYAML): read as the number
+    assert got.max_bead_rms_mm == 0.07 and got.correction.max_iter == 20
+    assert got.max_apex_gap_mm == 1e6
+    for text, says in (
+        ("max_apex_gap: 3\n", "cell.yaml: unknown setting 'max_apex_gap'; ExtractorParams has"),
+        ("correction: {max_shift: 3}\n", "unknown setting 'correction.max_shift'"),
+        ("max_apex_gap_mm: -3\n", "cell.yaml: ExtractorParams.max_apex_gap_mm must be"),
+        ("[1, 2\n", "cell.yaml: not a readable YAML file"),
+        ("- 1\n", "cell.yaml: extractor settings must be a mapping"),
+    ):
+        f.write_text(text)
+        with pytest.raises(ValueError) as exc:
+            load_params(f)
+        assert says in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
+
+
+def test_cli_params_option(tmp_path, groove):
+    """--params reaches the extractor: a setting that no profile can pass (every segment's
+    coverage must be 100 %) turns the clean groove's ok into low_confidence; a bad file stops
+    with one line and exit code 2 before anything is written."""
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+
+    _, p = groove
+    src = tmp_path / "p.npy"
+    np.save(src, p[None])
+    runner = CliRunner()
+    out = tmp_path / "f.csv"
+    strict = tmp_path / "strict.yaml"
+    strict.write_text("min_side_extent: 1.0\n")
+    r0 = runner.invoke(app, ["extract", str(src), "--out", str(out), "--no-progress"])
+    assert r0.exit_code == 0, r0.output
+    base = out.read_text().splitlines()[1].split(",")[1]
+    r1 = runner.invoke(
+        app, ["extract", str(src), "--out", str(out), "--params", str(strict), "--no-progress"]
+    )
+    assert r1.exit_code == 0, r1.output
+    row = out.read_text().splitlines()[1]
+    assert base == "ok" and row.split(",")[1] == "low_confidence" and "fitted over" in row
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("no_such_setting: 1\n")
+    out2 = tmp_path / "g.csv"
+    r2 = runner.invoke(app, ["extract", str(src), "--out", str(out2), "--params", str(bad)])
+    lines = [ln for ln in r2.output.splitlines() if ln.strip()]
+    assert r2.exit_code == 2 and len(lines) == 1 and "unknown setting 'no_such_setting'" in lines[0]
+    assert not out2.exists()
+
+
 def test_results_as_strict_json_and_every_timing_key(groove, oracle):
     """to_dict() is plain values and strict JSON (NaN -> null); the four timing keys are there
     for every outcome, also for profiles refused before the network ran."""

@@ -13,7 +13,15 @@ from typing import Any
 import typer
 
 from ._common import UserError, check_output_file, user_errors
-from ._extract import _INVALID_HELP, _SKIP_HELP, _X_PITCH_HELP, InputFormat, ProfileUnits
+from ._extract import (
+    _INVALID_HELP,
+    _PARAMS_HELP,
+    _SKIP_HELP,
+    _X_PITCH_HELP,
+    InputFormat,
+    ProfileUnits,
+    load_params_option,
+)
 
 
 def _simulate(
@@ -332,14 +340,16 @@ def _read_scan(
     return _Scan(ps.profiles, pose, {}, None, None, ps.fmt, ps.units, str(poses))
 
 
-def _extract_scan(profiles, method: str, net, groove_type: str, mirror: bool) -> list:
+def _extract_scan(profiles, method: str, net, groove_type: str, mirror: bool, params=None) -> list:
     """Every profile's result (``make_extractor``), with a progress bar."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from ..extract import make_extractor
 
     try:
-        fx = make_extractor(method, model=net, groove_type=groove_type, mirror=mirror, seed=0)
+        fx = make_extractor(
+            method, model=net, groove_type=groove_type, mirror=mirror, seed=0, params=params
+        )
     except ValueError as exc:
         raise UserError(str(exc).splitlines()[0]) from None
     results: list = []
@@ -445,6 +455,7 @@ def seam(
     mirror: bool = typer.Option(
         False, "--mirror", help="Scanner mounted the other way round (brace on +x)."
     ),
+    params: Path | None = typer.Option(None, "--params", help=_PARAMS_HELP),
     groove_type: str | None = typer.Option(
         None,
         "--groove-type",
@@ -476,6 +487,7 @@ def seam(
 
         check_output_file(out, data, "seam path")
         check_output_file(out, poses, "seam path")
+        settings = load_params_option(params)
         if plot is not None:
             if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
                 raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
@@ -562,7 +574,7 @@ def seam(
                     "(scanCONTROL), --zero-invalid marks them invalid",
                     err=True,
                 )
-        results = _extract_scan(scan.profiles, method, net, groove, mirror)
+        results = _extract_scan(scan.profiles, method, net, groove, mirror, settings)
         pts = np.stack([r.points for r in results])
         ok = np.array([r.status is Status.OK for r in results])
         low = np.array([r.status is Status.LOW_CONFIDENCE for r in results])

@@ -64,12 +64,32 @@ class EvalMethod(str, Enum):
 _CHUNK = 256
 
 
-def _build(method: str, model: str, groove_type: str, mirror: bool):  # -> extractor
+_PARAMS_HELP = (
+    "YAML file of extractor settings to change (ExtractorParams fields, correction: {...}), "
+    "e.g. max_apex_gap_mm: 4.0; the CNN methods only."
+)
+
+
+def load_params_option(path: Path | None):  # -> ExtractorParams | None
+    """The ``--params FILE.yaml`` option's settings; a bad file is a one-line UserError."""
+    if path is None:
+        return None
+    from ..extract import load_params
+
+    try:
+        return load_params(path)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _build(method: str, model: str, groove_type: str, mirror: bool, params=None):  # -> extractor
     from ..extract import make_extractor
     from ..model.runtime import ModelError
 
     try:
-        return make_extractor(method, model=model, groove_type=groove_type, mirror=mirror)
+        return make_extractor(
+            method, model=model, groove_type=groove_type, mirror=mirror, params=params
+        )
     except ModelError as exc:
         raise UserError(str(exc).splitlines()[0]) from None
     except ValueError as exc:
@@ -239,6 +259,7 @@ def extract(
     ),
     mirror: bool = typer.Option(False, "--mirror", help=_MIRROR_HELP),
     groove_type: str = typer.Option("tjoint", "--groove-type", help="For the baselines."),
+    params: Path | None = typer.Option(None, "--params", help=_PARAMS_HELP),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
     """Find the feature points of every profile in a file.
@@ -251,11 +272,12 @@ def extract(
         from ..io.profiles import write_features
 
         console = Console(stderr=True, quiet=not progress)
+        settings = load_params_option(params)
         check_output_file(out, input, "features")
         if plot is not None and plot.exists() and not plot.is_dir():
             raise UserError(f"--plot {plot} is a file; name a directory for the plots")
         ps = _read(input, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units)
-        fx = _build(method.value, model, groove_type, mirror)
+        fx = _build(method.value, model, groove_type, mirror, settings)
         fx_groove = getattr(getattr(fx, "groove", None), "name", None)
         if ps.groove_type is not None and fx_groove is not None and ps.groove_type != fx_groove:
             what = (
@@ -289,6 +311,7 @@ def evaluate(
     model: str = typer.Option("tjoint-v1", "--model", help="Shipped model name or NAME.onnx path."),
     limit: int | None = typer.Option(None, "--limit", min=1, help="Evaluate the first N profiles."),
     wrong_mm: float = typer.Option(2.0, "--wrong-mm", help="Error of a wrong 'ok', mm."),
+    params: Path | None = typer.Option(None, "--params", help=_PARAMS_HELP),
     report: bool = typer.Option(
         True, "--report/--no-report", help="Also write figures and report.md (the paper's Sec. IV)."
     ),
@@ -308,6 +331,7 @@ def evaluate(
         from ..io.profiles import ProfileFileError, read_profiles, write_features
 
         console = Console(stderr=True, quiet=not progress)
+        settings = load_params_option(params)
         if out.exists() and not out.is_dir():
             raise UserError(f"--out {out} is a file; evaluate writes a directory of results")
         if not wrong_mm > 0:
@@ -335,12 +359,13 @@ def evaluate(
             "groove_type": groove.name,
             "point_names": list(groove.point_names),
             "model": model,
+            "extractor_params": None if settings is None else settings.to_dict(),
             "methods": {},
         }
         all_results = {}
         for name in methods:
             try:
-                fx = _build(name, model, groove.name, False)
+                fx = _build(name, model, groove.name, False, settings)
             except UserError as exc:
                 if every and name == "derivative":
                     Console(stderr=True).print(f"skipping {name}: {exc}")
