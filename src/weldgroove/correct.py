@@ -248,6 +248,12 @@ class CorrectionParams:
         arr.flags.writeable = False
         object.__setattr__(self, "_arr", arr)
 
+    def __setstate__(self, state: dict) -> None:
+        # pickle and copy.deepcopy restore ``_arr`` writeable, which numba types as another
+        # array: the kernel would compile a second signature (20-45 s) on the first profile
+        self.__dict__.update(state)
+        self._arr.flags.writeable = False
+
     def _array(self) -> np.ndarray:
         return self._arr
 
@@ -2512,4 +2518,8 @@ def warmup() -> None:
     )
     res.shift_mm  # noqa: B018 (compiles _row_dist)
     smooth_share(prof)
+    # The V-groove's open-root test calls these from Python (else loaded on first use, ~5 ms).
+    lines = np.array([[0.0, 0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0]])
+    _model_dist(lines[0], np.float64(1.0), np.float64(1.0))
+    _intersect(lines[0], lines[1], np.float64(0.0), np.float64(0.0))
     _WARM = True

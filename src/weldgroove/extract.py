@@ -301,6 +301,8 @@ class ExtractorParams:
         check_number(own, "min_depth_mm", self.min_depth_mm, ge=0)
         check_number(own, "retry_shift_mm", self.retry_shift_mm, ge=0)
         check_number(own, "spike_mm", self.spike_mm, gt=0, inf_ok=True)
+        # a float for the numba kernel (an int or float32 would compile another signature)
+        object.__setattr__(self, "spike_mm", float(self.spike_mm))
         for name in ("min_corner_sin", "min_heel_sin"):
             check_number(own, name, getattr(self, name), ge=0, lt=1)
         for name in (
@@ -348,7 +350,12 @@ def _prepare(
     profile: Any, mirror: bool, max_abs_mm: float
 ) -> tuple[np.ndarray | None, int, int, bool, str]:
     """:func:`prepare_profile`, and whether the sanitised rows run opposite to the input's."""
-    if isinstance(profile, np.ndarray):
+    if isinstance(profile, np.ma.MaskedArray):
+        # masked points are invalid points ("no reflection" pixels of some drivers)
+        if profile.dtype.kind not in "iuf":
+            return None, 0, 0, False, f"profile dtype must be integer or float, got {profile.dtype}"
+        arr = np.ma.filled(profile.astype(np.float64), np.nan)
+    elif isinstance(profile, np.ndarray):
         arr = profile
     else:
         try:

@@ -124,6 +124,25 @@ def test_corners_no_fit_placed_are_the_callers_estimate(make_tjoint):
     assert np.hypot(*(c.points[1:4] - g.truth[1:4]).T).max() < 0.05  # the rest is corrected
 
 
+def test_pickled_settings_keep_the_kernels_compiled_signature(make_tjoint):
+    """pickle / deepcopy restore the parameter vector writeable, which numba types as another
+    array: the first profile then compiled the correction kernel again (19-31 s on a cold cache,
+    measured by the concurrency audit). The restored vector is read-only again, and correcting
+    with the copy adds no signature."""
+    import copy
+    import pickle
+
+    from weldgroove.correct import _correct_profile
+
+    g = make_tjoint()
+    correct_corners(g.profile, g.truth, "tjoint")  # the default settings' signature
+    n = len(_correct_profile.signatures)
+    for prm in (pickle.loads(pickle.dumps(CorrectionParams())), copy.deepcopy(CorrectionParams())):
+        assert not prm._array().flags.writeable and prm == CorrectionParams()
+        correct_corners(g.profile, g.truth, "tjoint", prm)
+        assert len(_correct_profile.signatures) == n
+
+
 def test_perturbed_starts_are_pulled_back(make_tjoint):
     """±1.5 mm starts on 60 random noisy grooves (σ = 0.02 mm): every point back within 0.3 mm,
     inner corners within 0.05 mm on average."""

@@ -663,6 +663,27 @@ def test_cli_params_option(tmp_path, groove):
     assert not out2.exists()
 
 
+def test_masked_points_are_invalid_points(groove, oracle):
+    """A numpy masked array's masked points are invalid points (the mask was ignored: junk under
+    it was used as data); an integer spike_mm is stored as a float (an int compiled another
+    signature of the despike kernel on the first profile)."""
+    g, p = groove
+    est = oracle(default=g.truth + 0.3)  # the same start for both profiles
+    fx = FeatureExtractor(model=est, params=ExtractorParams(spike_mm=200))
+    assert type(fx.params.spike_mm) is float
+    junk = p.copy()
+    junk[100:160, 1] += 4.0  # a ghost run, masked out
+    masked = np.ma.masked_array(junk, mask=np.zeros_like(junk, bool))
+    masked.mask[100:160] = True
+    nan = p.copy()
+    nan[100:160] = np.nan
+    a, b = fx(masked), fx(nan)
+    assert a.status is b.status and a.message == b.message
+    np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_array_equal(a.noise_mask, b.noise_mask)
+    assert fx(np.ma.masked_array(np.array([["a", "b"]] * 50))).status is Status.INVALID_INPUT
+
+
 def test_results_as_strict_json_and_every_timing_key(groove, oracle):
     """to_dict() is plain values and strict JSON (NaN -> null); the four timing keys are there
     for every outcome, also for profiles refused before the network ran."""
