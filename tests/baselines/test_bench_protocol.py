@@ -23,31 +23,17 @@ def test_bench_refuses_profiles_of_another_groove_type():
     assert "\n" not in msg
 
 
-def _write_vgroove(path, n=4):
-    from weldgroove.io.dataset import DatasetWriter
-    from weldgroove.sensor import ScannerSpec
-
+def _write_vgroove(path, write_dataset, n=4):
     profiles, truth = synthetic_set("vgroove", n, seed=3, noise="rough")
-    meta = {"joint_id": np.zeros(n, np.int64), "section": np.zeros(n, np.int64)}
-    names = ("P1", "P2", "P3", "P4", "P5")
-    with DatasetWriter(path, "vgroove", names, ScannerSpec(), {"source": "test"}) as w:
-        w.append(
-            profiles=profiles,
-            ideal=None,
-            features=truth,
-            features_derivative=None,
-            pose=np.broadcast_to(np.eye(4), (n, 4, 4)).copy(),
-            meta=meta,
-        )
-    return path
+    return write_dataset(path, profiles, truth, "vgroove", ideal=None, derivative=None)
 
 
-def test_bench_cli_refuses_a_vgroove_dataset_with_the_tjoint_model(tmp_path):
+def test_bench_cli_refuses_a_vgroove_dataset_with_the_tjoint_model(tmp_path, write_dataset):
     from typer.testing import CliRunner
 
     from weldgroove.cli import app
 
-    data = _write_vgroove(tmp_path / "v.h5")
+    data = _write_vgroove(tmp_path / "v.h5", write_dataset)
     r = CliRunner().invoke(app, ["bench", "--data", str(data), "--n", "2"])
     assert r.exit_code == 2, r.output
     lines = [ln for ln in r.output.splitlines() if ln.strip()]

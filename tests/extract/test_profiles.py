@@ -294,10 +294,7 @@ def test_metric_functions():
     assert m["all_ok"]["n"] == 10 and m["ok_rate"] == 0.5
 
 
-def test_evaluate_writes_metrics_json(tmp_path, make_tjoint):
-    from weldgroove.io.dataset import DatasetWriter
-    from weldgroove.sensor import ScannerSpec
-
+def test_evaluate_writes_metrics_json(tmp_path, make_tjoint, write_dataset):
     rng = np.random.default_rng(0)
     profiles, feats = [], []
     for _ in range(4):
@@ -305,28 +302,7 @@ def test_evaluate_writes_metrics_json(tmp_path, make_tjoint):
         profiles.append(g.profile)
         feats.append(g.truth)
     n = len(profiles)
-    path = tmp_path / "tiny.h5"
-    meta = {
-        "phi_deg": np.zeros(n),
-        "psi_deg": np.zeros(n),
-        "section": np.zeros(n, np.int64),
-        "joint_id": np.zeros(n, np.int64),
-        "root_width": np.zeros(n),
-        "groove_angle": np.zeros(n),
-        "seed": np.zeros(n, np.int64),
-        "backend": np.array(["test"] * n),
-    }
-    with DatasetWriter(
-        path, "tjoint", ("P1", "P2", "P3", "P4", "P5"), ScannerSpec(), {"test": True}
-    ) as w:
-        w.append(
-            profiles=np.array(profiles, np.float32),
-            ideal=np.array(profiles, np.float32),
-            features=np.array(feats, np.float32),
-            features_derivative=np.array(feats, np.float32),
-            pose=np.tile(np.eye(4), (n, 1, 1)),
-            meta=meta,
-        )
+    path = write_dataset(tmp_path / "tiny.h5", profiles, feats, config={"test": True})
     out = tmp_path / "eval"
     res = CliRunner().invoke(
         app, ["evaluate", str(path), "--method", "ransac", "--out", str(out), "--no-progress"]

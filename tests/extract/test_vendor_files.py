@@ -480,7 +480,7 @@ def test_windows_1252_header_is_read_and_data_must_be_utf8(tmp_path):
 # F19: options that do not apply are refused ------------------------------------------------
 
 
-def test_options_that_do_not_apply_are_refused(tmp_path):
+def test_options_that_do_not_apply_are_refused(tmp_path, write_dataset):
     f = tmp_path / "long.csv"
     f.write_text("profile,x,z\n" + "\n".join(_long_lines()) + "\n")
     assert _err(f, x_pitch=0.1) == (
@@ -491,7 +491,7 @@ def test_options_that_do_not_apply_are_refused(tmp_path):
     )
     np.save(tmp_path / "p.npy", _WANT)
     assert "--x-pitch applies to a wide CSV only" in _err(tmp_path / "p.npy", x_pitch=0.1)
-    h5 = _tiny_dataset(tmp_path / "d.h5")
+    h5 = _tiny_dataset(tmp_path / "d.h5", write_dataset)
     for kw, says in (
         ({"units": "m"}, "--units m does"),
         ({"zero_invalid": True}, "--zero-invalid does"),
@@ -506,36 +506,10 @@ def test_options_that_do_not_apply_are_refused(tmp_path):
     assert res.exit_code == 2 and lines == [f"error: {_err(h5, units='m')}"]
 
 
-def _tiny_dataset(path):
-    from weldgroove.io.dataset import DatasetWriter
-    from weldgroove.sensor import ScannerSpec
-
+def _tiny_dataset(path, write_dataset):
     x = np.linspace(-20, 20, 64)
-    prof = np.stack([np.c_[x, 250 + np.abs(x)]] * 2).astype(np.float32)
-    n = len(prof)
-    meta = {
-        "phi_deg": np.zeros(n),
-        "psi_deg": np.zeros(n),
-        "section": np.zeros(n, np.int64),
-        "joint_id": np.zeros(n, np.int64),
-        "root_width": np.zeros(n),
-        "groove_angle": np.zeros(n),
-        "seed": np.zeros(n, np.int64),
-        "backend": np.array(["test"] * n),
-    }
-    feats = np.zeros((n, 5, 2), np.float32)
-    with DatasetWriter(
-        path, "tjoint", ("P1", "P2", "P3", "P4", "P5"), ScannerSpec(), {"test": True}
-    ) as w:
-        w.append(
-            profiles=prof,
-            ideal=prof,
-            features=feats,
-            features_derivative=feats,
-            pose=np.tile(np.eye(4), (n, 1, 1)),
-            meta=meta,
-        )
-    return path
+    prof = np.stack([np.c_[x, 250 + np.abs(x)]] * 2)
+    return write_dataset(path, prof, np.zeros((2, 5, 2)), config={"test": True})
 
 
 # F16: plots ---------------------------------------------------------------------------------

@@ -22,38 +22,25 @@ from weldgroove.io import dataset
 from weldgroove.sensor import ScannerSpec
 
 
-def _write(path, profiles, labels, spec=None):
+def _write(write_dataset, path, profiles, labels, spec=None):
     n = len(profiles)
     meta = {
-        "joint_id": np.zeros(n, np.int64),
-        "phi_deg": np.zeros(n),
         "psi_deg": np.full(n, 180.0),
         "section": np.arange(n, dtype=np.int64),
         "root_width": np.full(n, 4.0),
         "groove_angle": np.full(n, 60.0),
-        "seed": np.zeros(n, np.int64),
         "backend": np.array(["profile2d"] * n),
     }
-    with dataset.DatasetWriter(
-        path, "vgroove", ("P1", "P2", "P3", "P4", "P5"), spec or ScannerSpec(), {"source": "test"}
-    ) as w:
-        w.append(
-            profiles=profiles,
-            ideal=profiles,
-            features=labels,
-            features_derivative=labels,
-            pose=np.broadcast_to(np.eye(4), (n, 4, 4)).copy(),
-            meta=meta,
-        )
+    write_dataset(path, profiles, labels, "vgroove", meta=meta, spec=spec)
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory, make_grooves):
+def files(tmp_path_factory, make_grooves, write_dataset):
     root = tmp_path_factory.mktemp("cli")
     p, lab = make_grooves(300, np.random.default_rng(21))
-    _write(root / "train.h5", p, lab)
+    _write(write_dataset, root / "train.h5", p, lab)
     p, lab = make_grooves(60, np.random.default_rng(22))
-    _write(root / "test.h5", p, lab)
+    _write(write_dataset, root / "test.h5", p, lab)
     return root
 
 
@@ -164,7 +151,7 @@ def test_augment_config_file_overrides_the_defaults(files):
     assert res.exit_code == 2 and "unknown field(s) p_ghost" in res.output
 
 
-def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
+def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves, write_dataset):
     from weldgroove.model.data import load_training_data
     from weldgroove.model.train import load_checkpoint
 
@@ -173,7 +160,7 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
         return CliRunner().invoke(app, ["train", "--out", str(files / out), *opts, *extra])
 
     p, lab = make_grooves(100, np.random.default_rng(23))
-    _write(files / "more.h5", p, lab)
+    _write(write_dataset, files / "more.h5", p, lab)
     data = ["--data", str(files / "train.h5"), "--data", str(files / "more.h5")]
     res = train("run-two", *data, "--seed", "4")
     assert res.exit_code == 0, res.output
@@ -191,7 +178,7 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
     np.testing.assert_array_equal(both.profiles[300:], p)
     assert both.part_sizes == (300, 100)
     # Profiles written in falling x are read in rising x, labels as they are.
-    _write(files / "falling.h5", p[:, ::-1], lab)
+    _write(write_dataset, files / "falling.h5", p[:, ::-1], lab)
     back = load_training_data(files / "falling.h5")
     np.testing.assert_array_equal(back.profiles, p)
     np.testing.assert_array_equal(back.labels, lab)
@@ -220,7 +207,7 @@ def test_train_on_several_files_splits_each_file_as_alone(files, make_grooves):
     res = train("x3", *data, *["--split-seed", "1"] * 3)
     assert res.exit_code == 2 and "one per data file" in res.output
     wide, wide_lab = make_grooves(10, np.random.default_rng(24), m=1024)
-    _write(files / "wide.h5", wide, wide_lab, ScannerSpec(n_points=1024))
+    _write(write_dataset, files / "wide.h5", wide, wide_lab, ScannerSpec(n_points=1024))
     res = train("x4", *data[:2], "--data", str(files / "wide.h5"))
     assert res.exit_code == 2 and "cannot be trained on together" in res.output
 

@@ -1,4 +1,4 @@
-"""``weldgroove bench`` and ``weldgroove demo``: the paper's Section IV as commands."""
+"""``weldgroove bench``, ``demo`` and ``seam``: the paper's Section IV as commands, and the robot's seam path."""
 
 from __future__ import annotations
 
@@ -14,14 +14,29 @@ import typer
 
 from ._common import UserError, check_output_file, user_errors
 from ._extract import (
-    _INVALID_HELP,
     _PARAMS_HELP,
-    _SKIP_HELP,
-    _X_PITCH_HELP,
     InputFormat,
+    InputFormatOpt,
+    InvalidValueOpt,
     ProfileUnits,
+    SkipColumnsOpt,
+    UnitsOpt,
+    XPitchOpt,
+    ZeroInvalidOpt,
     load_params_option,
 )
+
+
+def _progress():  # -> rich.progress.Progress
+    """The progress bar of the commands here: description, bar, done/total, elapsed time."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    return Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
 
 
 def _simulate(
@@ -34,18 +49,12 @@ def _simulate(
     distribution: str = "test",
     groove: str = "tjoint",
 ) -> Path:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from ..simulate.config import load_config
     from ..simulate.generate import generate_dataset
 
     cfg = load_config(distribution, overrides={"groove": groove})
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    ) as bar:
+    with _progress() as bar:
         task = bar.add_task(label, total=n)
         return generate_dataset(
             cfg,
@@ -60,16 +69,10 @@ def _simulate(
 
 
 def _run_methods(profiles, methods, model, groove_type, seed):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from ..evaluate.report import run_methods
 
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    ) as bar:
+    with _progress() as bar:
         tasks = {m: bar.add_task(f"extract ({m})", total=len(profiles)) for m in methods}
         return run_methods(
             profiles,
@@ -342,7 +345,6 @@ def _read_scan(
 
 def _extract_scan(profiles, method: str, net, groove_type: str, mirror: bool, params=None) -> list:
     """Every profile's result (``make_extractor``), with a progress bar."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from ..extract import make_extractor
 
@@ -353,12 +355,7 @@ def _extract_scan(profiles, method: str, net, groove_type: str, mirror: bool, pa
     except ValueError as exc:
         raise UserError(str(exc).splitlines()[0]) from None
     results: list = []
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    ) as bar:
+    with _progress() as bar:
         task = bar.add_task(f"extract ({method})", total=len(profiles))
         for lo in range(0, len(profiles), 64):
             results.extend(fx.batch(profiles[lo : lo + 64]))
@@ -438,20 +435,12 @@ def seam(
         "the seam unmeasured, mm. Default: write the path; its column support_mm says how far "
         "each station is from a measured profile.",
     ),
-    input_format: InputFormat = typer.Option(
-        InputFormat.auto, "--input-format", help="Format of DATA (auto: by its suffix)."
-    ),
-    x_pitch: float | None = typer.Option(None, "--x-pitch", help=_X_PITCH_HELP),
-    skip_columns: int = typer.Option(0, "--skip-columns", min=0, help=_SKIP_HELP),
-    zero_invalid: bool = typer.Option(
-        False, "--zero-invalid", help="z = 0 marks an invalid point (scanCONTROL)."
-    ),
-    invalid_value: list[float] | None = typer.Option(None, "--invalid-value", help=_INVALID_HELP),
-    units: ProfileUnits = typer.Option(
-        ProfileUnits.auto,
-        "--units",
-        help="Units of the profiles (auto: metres when every |coordinate| < 1.5); poses are mm.",
-    ),
+    input_format: InputFormatOpt = InputFormat.auto,
+    x_pitch: XPitchOpt = None,
+    skip_columns: SkipColumnsOpt = 0,
+    zero_invalid: ZeroInvalidOpt = False,
+    invalid_value: InvalidValueOpt = None,
+    units: UnitsOpt = ProfileUnits.auto,
     mirror: bool = typer.Option(
         False, "--mirror", help="Scanner mounted the other way round (brace on +x)."
     ),

@@ -8,6 +8,7 @@ import math
 import time
 from enum import Enum
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -205,6 +206,22 @@ _X_PITCH_HELP = (
 )
 _SKIP_HELP = "Wide CSV: leading columns that hold no z values (timestamp, encoder)."
 _INVALID_HELP = "z equal to this value marks an invalid point (repeat for several), e.g. -999.9999."
+# The profile-reading options, shared by extract, import and seam.
+InputFormatOpt = Annotated[
+    InputFormat, typer.Option("--input-format", help="Format of the input (auto: by its name).")
+]
+XPitchOpt = Annotated[float | None, typer.Option("--x-pitch", help=_X_PITCH_HELP)]
+SkipColumnsOpt = Annotated[int, typer.Option("--skip-columns", min=0, help=_SKIP_HELP)]
+ZeroInvalidOpt = Annotated[
+    bool, typer.Option("--zero-invalid", help="z = 0 marks an invalid point (scanCONTROL).")
+]
+InvalidValueOpt = Annotated[list[float] | None, typer.Option("--invalid-value", help=_INVALID_HELP)]
+UnitsOpt = Annotated[
+    ProfileUnits,
+    typer.Option(
+        "--units", help="Units of the profiles (auto: metres when every |value| < 1.5; see docs)."
+    ),
+]
 _MIRROR_HELP = (
     "Scanner mounted the other way round (brace on +x). Not for a file whose columns run from +x "
     "to -x: give that a negative --x-pitch."
@@ -247,16 +264,12 @@ def extract(
     plot: Path | None = typer.Option(None, "--plot", help="Directory for per-profile plots."),
     plot_limit: int = typer.Option(50, "--plot-limit", min=0, help="Plot at most this many."),
     fmt: OutputFormat = typer.Option(OutputFormat.auto, "--format", help="Output format."),
-    input_format: InputFormat = typer.Option(InputFormat.auto, "--input-format"),
-    x_pitch: float | None = typer.Option(None, "--x-pitch", help=_X_PITCH_HELP),
-    skip_columns: int = typer.Option(0, "--skip-columns", min=0, help=_SKIP_HELP),
-    zero_invalid: bool = typer.Option(
-        False, "--zero-invalid", help="z = 0 marks an invalid point."
-    ),
-    invalid_value: list[float] | None = typer.Option(None, "--invalid-value", help=_INVALID_HELP),
-    units: ProfileUnits = typer.Option(
-        ProfileUnits.auto, "--units", help="Input units (auto: see docs)."
-    ),
+    input_format: InputFormatOpt = InputFormat.auto,
+    x_pitch: XPitchOpt = None,
+    skip_columns: SkipColumnsOpt = 0,
+    zero_invalid: ZeroInvalidOpt = False,
+    invalid_value: InvalidValueOpt = None,
+    units: UnitsOpt = ProfileUnits.auto,
     mirror: bool = typer.Option(False, "--mirror", help=_MIRROR_HELP),
     groove_type: str = typer.Option("tjoint", "--groove-type", help="For the baselines."),
     params: Path | None = typer.Option(None, "--params", help=_PARAMS_HELP),
@@ -435,16 +448,12 @@ def import_(
     poses: Path | None = typer.Option(
         None, "--poses", help="T_world_sensor per profile, (N, 4, 4) .npy (default identity)."
     ),
-    input_format: InputFormat = typer.Option(InputFormat.auto, "--input-format"),
-    x_pitch: float | None = typer.Option(None, "--x-pitch", help=_X_PITCH_HELP),
-    skip_columns: int = typer.Option(0, "--skip-columns", min=0, help=_SKIP_HELP),
-    zero_invalid: bool = typer.Option(
-        False, "--zero-invalid", help="z = 0 marks an invalid point."
-    ),
-    invalid_value: list[float] | None = typer.Option(None, "--invalid-value", help=_INVALID_HELP),
-    units: ProfileUnits = typer.Option(
-        ProfileUnits.auto, "--units", help="Profile units (auto: see docs)."
-    ),
+    input_format: InputFormatOpt = InputFormat.auto,
+    x_pitch: XPitchOpt = None,
+    skip_columns: SkipColumnsOpt = 0,
+    zero_invalid: ZeroInvalidOpt = False,
+    invalid_value: InvalidValueOpt = None,
+    units: UnitsOpt = ProfileUnits.auto,
     label_units: Units = typer.Option(Units.auto, "--label-units", help="Units of the labels."),
     mirror: bool = typer.Option(
         False, "--mirror", help="Scanner mounted the other way round: x → −x of everything."
