@@ -48,9 +48,11 @@ def _write_dataset(
     ) as w:
         w.append(
             profiles=profiles,
-            ideal=profiles if isinstance(ideal, str) else ideal,
+            ideal=profiles if isinstance(ideal, str) and ideal == "same" else ideal,
             features=features,
-            features_derivative=features if isinstance(derivative, str) else derivative,
+            features_derivative=(
+                features if isinstance(derivative, str) and derivative == "same" else derivative
+            ),
             pose=np.tile(np.eye(4), (n, 1, 1)) if pose is None else pose,
             meta=columns,
         )

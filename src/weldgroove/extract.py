@@ -303,6 +303,16 @@ class ExtractorParams:
         check_number(own, "spike_mm", self.spike_mm, gt=0, inf_ok=True)
         # a float for the numba kernel (an int or float32 would compile another signature)
         object.__setattr__(self, "spike_mm", float(self.spike_mm))
+        for lo, hi in (
+            ("min_bead_extent", "max_bead_extent"),
+            ("min_apex_gap_mm", "max_apex_gap_mm"),
+            ("max_extrapolated_shift_mm", "max_ok_shift_mm"),
+        ):
+            if not getattr(self, lo) < getattr(self, hi):
+                raise ValueError(
+                    f"ExtractorParams.{lo} ({getattr(self, lo)}) must be below {hi} "
+                    f"({getattr(self, hi)}): no profile could pass both"
+                )
         for name in ("min_corner_sin", "min_heel_sin"):
             check_number(own, name, getattr(self, name), ge=0, lt=1)
         for name in (

@@ -80,16 +80,24 @@ def test_reference_path(scan):
     assert _used(out) == (119, N), out
     assert "(closed loop: φ in meta/phi_deg covers 360°)" in out
     assert "(h5, mm); poses: the dataset" in out
-    rms = float(re.search(r"truth: rms ([\d.]+) mm", out).group(1))
+    rms = float(re.search(r"true points: rms ([\d.]+) mm", out).group(1))
     assert rms < 0.1  # measured 0.057
     assert len(scan["ref"]) == 367 and len(scan["ref_open"]) == 366
 
 
+def _profile_file(scan, name, profiles):
+    """The scan's profiles as a .npy profile file, with its poses beside it."""
+    _, pose, _ = _arrays(scan)
+    np.save(scan["dir"] / name, profiles)
+    np.save(scan["dir"] / "poses.npy", pose)
+    return scan["dir"] / name, scan["dir"] / "poses.npy"
+
+
 def test_zero_invalid_gives_the_path_of_the_nan_original(scan):
     prof, _, _ = _arrays(scan)
-    z0 = _copy(scan, "zero.h5", profiles=np.where(np.isnan(prof), 0.0, prof).astype(np.float32))
+    z0, poses = _profile_file(scan, "zero.npy", np.where(np.isnan(prof), 0.0, prof))
     out_csv = scan["dir"] / "zero.csv"
-    res, out = _seam(z0, "--out", out_csv, "--zero-invalid")
+    res, out = _seam(z0, "--poses", poses, "--closed", "--out", out_csv, "--zero-invalid")
     assert res.exit_code == 0, out
     assert "z = 0 invalid" in out and "note:" not in out
     assert _used(out) == (119, N)
@@ -97,27 +105,29 @@ def test_zero_invalid_gives_the_path_of_the_nan_original(scan):
     assert a.shape == scan["ref"].shape and np.abs(a - scan["ref"]).max() <= 1e-4
     # Without the option the points at z = 0 are taken for points: 31 profiles fewer fitted
     # (measured 88 of 120), and a note says what the option does.
-    res, out = _seam(z0, "--out", scan["dir"] / "zero_noflag.csv")
+    res, out = _seam(z0, "--poses", poses, "--closed", "--out", scan["dir"] / "zero_noflag.csv")
     assert res.exit_code == 0, out
     assert "have z = 0 exactly" in out and "--zero-invalid marks them invalid" in out
     assert _used(out)[0] <= 100
+    # A dataset file is mm with NaN for invalid points by its schema: the options are refused
+    for opt in (["--zero-invalid"], ["--units", "m"], ["--invalid-value", "-99999"]):
+        res, out = _seam(scan["h5"], "--out", scan["dir"] / "no.csv", *opt)
+        assert res.exit_code == 2 and "does not apply to an HDF5 dataset" in out, (opt, out)
 
 
 def test_metres_are_found_or_named_and_a_refusal_says_why(scan):
     prof, _, _ = _arrays(scan)
-    m = _copy(scan, "metres.h5", profiles=(prof * 1e-3).astype(np.float32))
+    m, poses = _profile_file(scan, "metres.npy", prof * 1e-3)
     for extra in ([], ["--units", "m"]):
         out_csv = scan["dir"] / f"metres{len(extra)}.csv"
-        res, out = _seam(m, "--out", out_csv, *extra)
+        res, out = _seam(m, "--poses", poses, "--closed", "--out", out_csv, *extra)
         assert res.exit_code == 0, out
-        assert "(h5, metres, scaled to mm)" in out and _used(out) == (119, N)
+        assert "(npy, metres, scaled to mm)" in out and _used(out) == (119, N)
         a = _path(out_csv)
         assert a.shape == scan["ref"].shape and np.abs(a - scan["ref"]).max() <= 1e-3
-        # the truth (in mm in this file) is still compared: the same 0.057 mm
-        assert re.search(r"truth: rms", out)
     # Read as mm, no profile is usable: the error counts the statuses and names the reason.
     out_csv = scan["dir"] / "metres_mm.csv"
-    res, out = _seam(m, "--out", out_csv, "--units", "mm")
+    res, out = _seam(m, "--poses", poses, "--out", out_csv, "--units", "mm")
     assert res.exit_code == 2 and not out_csv.exists(), out
     assert (
         "needs at least 8 usable profiles (ok or low_confidence, with a pose), got 0 of 120" in out
@@ -125,6 +135,24 @@ def test_metres_are_found_or_named_and_a_refusal_says_why(scan):
     assert f"statuses {N} no_groove" in out
     assert f"most common message ({N} of {N} profiles)" in out and "coordinates in metres?" in out
     assert "Traceback" not in out
+    res, out = _seam(m, "--poses", poses, "--out", out_csv, "--invalid-value", "nan")
+    assert res.exit_code == 2 and "Traceback" not in out and "finite" in out, out
+
+
+def test_numeric_ids_sorted_as_text_are_refused(scan):
+    """Poses go with the profiles in file order: a long CSV whose numeric ids were sorted as text
+    (0, 1, 10, 100, …, 109, 11, …) would pair them wrongly (a path up to 7 mm off) — refused."""
+    prof, pose, _ = _arrays(scan)
+    d = scan["dir"]
+    np.save(d / "poses.npy", pose)
+    order = sorted(range(N), key=str)
+    with (d / "text_sorted.csv").open("w") as fh:
+        fh.write("profile,x,z\n")
+        for i in order:
+            for x, z in prof[i]:
+                fh.write(f"{i},{'' if np.isnan(x) else x},{'' if np.isnan(z) else z}\n")
+    res, out = _seam(d / "text_sorted.csv", "--poses", d / "poses.npy", "--out", d / "t.csv")
+    assert res.exit_code == 2 and "not increasing in the file ('109' then '11'" in out, out
 
 
 def test_profile_files_need_poses_and_give_the_datasets_path(scan):
@@ -184,8 +212,8 @@ def test_mirror_gives_the_same_path(scan):
     assert res.exit_code == 0, out
     assert "mirrored" in out and _used(out) == (119, N)
     assert np.abs(_path(out_csv) - scan["ref"]).max() <= 1e-4
-    assert re.search(r"truth: rms ([\d.]+)", out).group(1) == re.search(
-        r"truth: rms ([\d.]+)", scan["out"]
+    assert re.search(r"true points: rms ([\d.]+)", out).group(1) == re.search(
+        r"true points: rms ([\d.]+)", scan["out"]
     ).group(1)
     # Without it every profile is refused, and the error says so.
     res, out = _seam(mir, "--out", scan["dir"] / "mirror_no.csv")

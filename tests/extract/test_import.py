@@ -195,7 +195,7 @@ def test_import_refuses_bad_poses_and_options(tmp_path, grooves):
         (["--poses", str(tmp_path / "short.npy")], "expected (6, 4, 4)"),
         (["--poses", str(tmp_path / "scaled.npy")], "pose 3 is not a rigid transform"),
         (["--groove-type", "fillet"], "--groove-type 'fillet': choose one of tjoint, vgroove"),
-        (["--max-gap", "0"], "--max-gap must be a positive distance"),
+        (["--max-label-gap", "0"], "--max-label-gap must be a positive distance"),
     ]:
         code, lines = _invoke_error(base + extra)
         assert code == 2 and len(lines) == 1 and expect in lines[0], (extra, lines)
@@ -265,3 +265,182 @@ def test_imported_file_is_training_data(tmp_path, grooves):
     td = load_training_data(tmp_path / "real.h5")
     assert td.groove_type == "tjoint" and td.point_names == ("P1", "P2", "P3", "P4", "P5")
     np.testing.assert_allclose(td.labels, truth, atol=1e-4)
+
+
+def test_import_leaves_out_unreviewed_rows_and_vendor_no_point_values(tmp_path, grooves):
+    """A label file that is extract's output keeps its status column: rows whose status is an
+    extractor verdict other than ok (nobody reviewed them) are left out and counted, unless
+    --any-status; a profile point at a vendor's "no point" value (-99999) is stored invalid
+    (training reads every finite point as surface); labels in µm are read with --label-units
+    um; a label's "no value" mark is named."""
+    profiles, truth = grooves
+    prof = [p.copy() for p in profiles]
+    prof[0][:5] = -99999.0  # five points the scanner did not see, as a vendor writes them
+    src = _long_csv(tmp_path / "scans.csv", prof)
+    lab = _labels_csv(tmp_path / "labels.csv", truth, IDS)
+    text = lab.read_text().splitlines()
+    text[2] = text[2].replace(",ok,", ",low_confidence,")  # scan_b
+    text[3] = text[3].replace(",ok,", ",correction_rejected,")  # scan_c
+    text[4] = text[4].replace(",ok,", ",,")  # scan_d: a corrected row, its status cleared
+    lab.write_text("\n".join(text) + "\n")
+    out = tmp_path / "real.h5"
+    r = CliRunner().invoke(app, ["import", str(src), "--labels", str(lab), "--out", str(out)])
+    said = " ".join(r.output.split())
+    assert r.exit_code == 0, r.output
+    assert "4 labelled tjoint profiles of 6" in said
+    assert "1 with status low_confidence" in said and "1 with status correction_rejected" in said
+    assert "5 points beyond ±1e4 mm stored as invalid" in said
+    ds = load_dataset(out)
+    assert list(ds.meta["profile_id"]) == ["scan_a", "scan_d", "scan_e", "scan_f"]
+    assert np.isnan(ds.profiles[0, :5]).all() and np.isfinite(ds.profiles[0, 5:20]).all()
+    r = CliRunner().invoke(
+        app, ["import", str(src), "--labels", str(lab), "--out", str(out), "--any-status"]
+    )
+    assert r.exit_code == 0 and "6 labelled tjoint profiles of 6" in " ".join(r.output.split())
+    # labels in µm
+    um = _labels_csv(tmp_path / "um.csv", truth, IDS, scale=1e3)
+    args = ["import", str(src), "--labels", str(um), "--out", str(out), "--label-units", "um"]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    np.testing.assert_allclose(load_dataset(out).features, truth, atol=1e-4)
+    # a labeller's -99999 for a point they could not place
+    mark = _labels_csv(tmp_path / "mark.csv", truth, ["scan_a"])
+    head, row = mark.read_text().splitlines()
+    cells = row.split(",")
+    cells[6], cells[7] = "-99999", "-99999"  # P3
+    mark.write_text(head + "\n" + ",".join(cells) + "\n")
+    code, lines = _invoke_error(["import", str(src), "--labels", str(mark), "--out", str(out)])
+    assert (
+        code == 2
+        and "P3 of profile 'scan_a' is [-99999.0, -99999.0]: a 'no value' mark?" in (lines[0])
+    )
+
+
+def test_mirrored_poses_stay_rigid(tmp_path, grooves):
+    """--mirror stores the scanner turned half a turn about its optical axis (x and y negated):
+    a rigid pose that read_poses accepts, and the same world points."""
+    from weldgroove.io.importing import read_poses
+
+    profiles, truth = grooves
+    src = _long_csv(tmp_path / "scans.csv", profiles, mirror=True)
+    lab = _labels_csv(tmp_path / "labels.csv", truth, IDS, mirror=True)
+    poses = np.tile(np.eye(4), (len(IDS), 1, 1))
+    poses[:, :3, 3] = np.arange(len(IDS))[:, None] * [10.0, 0.0, 0.0]
+    np.save(tmp_path / "poses.npy", poses)
+    out = tmp_path / "real.h5"
+    args = ["import", str(src), "--labels", str(lab), "--out", str(out), "--mirror"]
+    r = CliRunner().invoke(app, [*args, "--poses", str(tmp_path / "poses.npy")])
+    assert r.exit_code == 0, r.output
+    ds = load_dataset(out)
+    assert np.allclose(np.linalg.det(ds.pose[:, :3, :3]), 1.0)
+    np.save(tmp_path / "stored.npy", ds.pose)
+    read_poses(tmp_path / "stored.npy", len(IDS))  # a rigid transform: accepted
+    np.testing.assert_allclose(
+        to_world(ds.features.astype(float), ds.pose),
+        to_world(truth * [-1.0, 1.0], poses),
+        atol=1e-3,
+    )
+
+
+def test_labels_numbered_off_by_one_and_poses_in_metres_are_refused(tmp_path, make_tjoint):
+    """Profiles numbered from 0 and labels from 1 (each label row names its profile's
+    neighbour): the labels lie far from their profiles and near the neighbours' — refused, naming
+    the shift. Poses whose translations are all below 1.5 are metres, not mm — refused."""
+    # a scan along a seam: the groove drifts 3 mm across the view from profile to profile
+    g = make_tjoint()
+    drift = [np.array([3.0 * i, 0.0]) for i in range(12)]
+    profiles = [g.profile + d for d in drift]
+    truth = np.array([g.truth + d for d in drift])
+    ids = [str(i) for i in range(12)]
+    prof = _long_csv(tmp_path / "scans.csv", profiles, ids=ids)
+    lab = tmp_path / "labels.csv"
+    with lab.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["profile"] + [f"p{k}_{a}" for k in range(1, 6) for a in "xz"])
+        for i in range(11):
+            w.writerow([i + 1] + [repr(float(v)) for v in truth[i].ravel()])
+    out = tmp_path / "real.h5"
+    code, lines = _invoke_error(["import", str(prof), "--labels", str(lab), "--out", str(out)])
+    assert code == 2 and "label ids off by one" in lines[0] and "profiles -1 in id" in lines[0], (
+        lines
+    )
+    assert not out.exists()
+    poses = np.tile(np.eye(4), (12, 1, 1))
+    poses[:, 0, 3] = np.arange(12) * 0.002  # 2 mm steps written in metres
+    np.save(tmp_path / "poses_m.npy", poses)
+    lab_ok = tmp_path / "labels_ok.csv"
+    lab_ok.write_text(
+        "\n".join(
+            [lab.read_text().splitlines()[0]]
+            + [",".join([str(i)] + [repr(float(v)) for v in truth[i].ravel()]) for i in range(12)]
+        )
+        + "\n"
+    )
+    args = ["import", str(prof), "--labels", str(lab_ok), "--out", str(out)]
+    code, lines = _invoke_error([*args, "--poses", str(tmp_path / "poses_m.npy")])
+    assert code == 2 and "in metres? poses are mm" in lines[0], lines
+    code, lines = _invoke_error(args)
+    assert code == 0, lines
+
+
+def test_evaluate_on_an_imported_file_keeps_ids_and_records_settings(tmp_path, grooves):
+    """evaluate writes the user's profile ids (meta/profile_id) into features_<method>.csv and
+    the --params settings into metrics.json, with the report too; --params with baselines only,
+    a profile file instead of a dataset, and a feature file of unknown suffix are one-line errors."""
+    profiles, truth = grooves
+    prof = _long_csv(tmp_path / "scans.csv", profiles)
+    lab = _labels_csv(tmp_path / "labels.csv", truth, ["scan_b", "scan_d", "scan_f"])
+    out = tmp_path / "real.h5"
+    r = CliRunner().invoke(app, ["import", str(prof), "--labels", str(lab), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    prm = tmp_path / "p.yaml"
+    prm.write_text("max_apex_gap_mm: 4.0\n")
+    res_dir = tmp_path / "ev"
+    args = ["evaluate", str(out), "--method", "ransac", "--method", "cnn", "--out", str(res_dir)]
+    r = CliRunner().invoke(app, [*args, "--params", str(prm), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    m = json.loads((res_dir / "metrics.json").read_text())
+    assert m["extractor_params"]["max_apex_gap_mm"] == 4.0
+    rows = (res_dir / "features_ransac.csv").read_text().splitlines()
+    assert [row.split(",")[0] for row in rows[1:]] == ["scan_b", "scan_d", "scan_f"]
+    for bad, says in (
+        (
+            [
+                "evaluate",
+                str(out),
+                "--method",
+                "ransac",
+                "--out",
+                str(res_dir),
+                "--params",
+                str(prm),
+            ],
+            "no cnn method is evaluated",
+        ),
+        (["evaluate", str(prof), "--out", str(res_dir)], "make one from a profile file"),
+        (["extract", str(prof), "--out", str(tmp_path / "f.xlsx")], "name a .csv, .jsonl or .json"),
+        (
+            [
+                "extract",
+                str(prof),
+                "--out",
+                str(tmp_path / "f.csv"),
+                "--method",
+                "ransac",
+                "--params",
+                str(prm),
+            ],
+            "--method ransac has its own",
+        ),
+    ):
+        code, lines = _invoke_error(bad)
+        assert code == 2 and len(lines) == 1 and says in lines[0], (bad, lines)
+
+
+def test_settings_that_no_profile_could_pass_are_refused():
+    from weldgroove.extract import ExtractorParams
+
+    with pytest.raises(ValueError, match=r"min_bead_extent .* must be below max_bead_extent"):
+        ExtractorParams(min_bead_extent=1.5)
+    with pytest.raises(ValueError, match=r"min_apex_gap_mm .* must be below max_apex_gap_mm"):
+        ExtractorParams(min_apex_gap_mm=3.0)

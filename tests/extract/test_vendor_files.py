@@ -540,3 +540,41 @@ def test_plot_leaves_sentinels_out_and_wraps_the_reason(tmp_path, monkeypatch):
     assert max(map(abs, seen["xlim"])) < 100 and max(map(abs, seen["ylim"])) < 1000
     lines = seen["title"].splitlines()
     assert len(lines) > 1 and max(map(len, lines)) <= 100
+
+
+def test_cr_only_lines_and_label_files_as_spreadsheets_save_them(tmp_path):
+    """CR-only line ends (classic Mac Excel) read as lines; a label (feature) file opens as a
+    profile file does: a sep= line, # comments; point columns must run without a gap."""
+    from weldgroove.io.profiles import read_features
+
+    cr = tmp_path / "cr.csv"
+    cr.write_bytes(b"profile,x,z\ra,1,2\ra,2,3\rb,1,2\rb,2,4\r")
+    ps = read_profiles(cr)
+    assert ps.names == ("a", "b")
+    np.testing.assert_array_equal(ps.profiles[1], [[1, 2], [2, 4]])
+    lab = tmp_path / "lab.csv"
+    lab.write_text("sep=;\n# exported by the cell\nprofile;p1_x;p1_z\na;1,5;2\n")
+    t = read_features(lab)
+    assert t.names == ("a",) and t.lines == (4,)
+    np.testing.assert_array_equal(t.points, [[[1.5, 2.0]]])
+    lab.write_text("profile,p1_x,p1_z,p3_x,p3_z\na,1,2,3,4\n")
+    with pytest.raises(ProfileFileError, match=r"lab.csv:1: column 'p3_x' without 'p2_x'"):
+        read_features(lab)
+
+
+def test_x_row_below_a_header(tmp_path):
+    """A header naming the z columns, then a row of x positions (no --x-pitch): the x row."""
+    x = np.linspace(-10, 10, 20)
+    z = 250 + np.abs(x)
+    f = tmp_path / "hx.csv"
+    f.write_text(
+        ",".join(f"Z{i}" for i in range(20))
+        + "\n"
+        + ",".join(map(str, x))
+        + "\n"
+        + ",".join(map(str, z))
+        + "\n"
+    )
+    ps = read_profiles(f)
+    assert ps.names == ("0",) and any("read as the x of every column" in n for n in ps.notes)
+    np.testing.assert_allclose(ps.profiles[0], np.c_[x, z])

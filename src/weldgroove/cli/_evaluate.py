@@ -27,7 +27,7 @@ from ._extract import (
 )
 
 
-def _progress():  # -> rich.progress.Progress
+def _progress(disable: bool = False):  # -> rich.progress.Progress
     """The progress bar of the commands here: description, bar, done/total, elapsed time."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
@@ -36,6 +36,7 @@ def _progress():  # -> rich.progress.Progress
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
+        disable=disable,
     )
 
 
@@ -289,8 +290,10 @@ def _read_scan(
 ) -> _Scan:
     """The scan of ``seam``: a dataset file (profiles with their poses), or a profile file that
     ``read_profiles`` reads with its poses from ``--poses``; ``--poses`` replaces a dataset's."""
-    from ..io.importing import read_poses
-    from ..io.profiles import ProfileFileError, apply_conventions, read_profiles
+    import numpy as np
+
+    from ..io.importing import check_scan_order, read_poses
+    from ..io.profiles import ProfileFileError, read_profiles
 
     if not data.exists():
         raise UserError(f"{data}: no such file")
@@ -314,14 +317,26 @@ def _read_scan(
                 raise UserError(str(exc)) from None
             if len(ds) == 0:
                 raise UserError(f"{data}: the dataset holds no profiles")
-            # A dataset is mm by its schema; a copy in metres (or with z = 0 for "no point") is
-            # brought to the convention as a profile file is.
+            # A dataset is mm with NaN for invalid points by its schema, as for extract.
             if skip_columns or x_pitch is not None:
                 raise UserError(f"{data}: --x-pitch and --skip-columns are for a wide CSV")
-            profiles, got = apply_conventions(
-                ds.profiles, zero_invalid=zero_invalid, units=units, invalid_values=invalid_values
-            )
-            truth, _ = apply_conventions(ds.features, units="auto")  # mm unless all < 1.5
+            given = [
+                name
+                for name, on in (
+                    ("--zero-invalid", zero_invalid),
+                    ("--invalid-value", bool(invalid_values)),
+                    (f"--units {units}", units not in ("auto", "mm")),
+                )
+                if on
+            ]
+            if given:
+                raise UserError(
+                    f"{data}: {given[0]} does not apply to an HDF5 dataset (always mm, NaN = "
+                    "invalid); a scan in other conventions comes as a profile file with --poses"
+                )
+            profiles = np.asarray(ds.profiles, np.float64)
+            truth = np.asarray(ds.features, np.float64)
+            got = "mm"
             pose, poses_from = ds.pose, "the dataset"
             if poses is not None:
                 pose, poses_from = read_poses(poses, len(ds)), f"{poses} (not the dataset's)"
@@ -337,13 +352,18 @@ def _read_scan(
         )
         for note in ps.notes:
             typer.echo(f"note: {data}: {note}", err=True)
+        check_scan_order(ps.names, str(data))
         pose = read_poses(poses, len(ps))  # type: ignore[arg-type]
     except ProfileFileError as exc:
         raise UserError(str(exc)) from None
+    except ValueError as exc:  # an option's value (--invalid-value nan)
+        raise UserError(f"{data}: {str(exc).splitlines()[0]}") from None
     return _Scan(ps.profiles, pose, {}, None, None, ps.fmt, ps.units, str(poses))
 
 
-def _extract_scan(profiles, method: str, net, groove_type: str, mirror: bool, params=None) -> list:
+def _extract_scan(
+    profiles, method: str, net, groove_type: str, mirror: bool, params=None, progress=True
+) -> list:
     """Every profile's result (``make_extractor``), with a progress bar."""
 
     from ..extract import make_extractor
@@ -355,7 +375,7 @@ def _extract_scan(profiles, method: str, net, groove_type: str, mirror: bool, pa
     except ValueError as exc:
         raise UserError(str(exc).splitlines()[0]) from None
     results: list = []
-    with _progress() as bar:
+    with _progress(disable=not progress) as bar:
         task = bar.add_task(f"extract ({method})", total=len(profiles))
         for lo in range(0, len(profiles), 64):
             results.extend(fx.batch(profiles[lo : lo + 64]))
@@ -445,6 +465,7 @@ def seam(
         False, "--mirror", help="Scanner mounted the other way round (brace on +x)."
     ),
     params: Path | None = typer.Option(None, "--params", help=_PARAMS_HELP),
+    progress: bool = typer.Option(True, "--progress/--no-progress"),
     groove_type: str | None = typer.Option(
         None,
         "--groove-type",
@@ -477,6 +498,10 @@ def seam(
         check_output_file(out, data, "seam path")
         check_output_file(out, poses, "seam path")
         settings = load_params_option(params)
+        if settings is not None and not method.startswith("cnn"):
+            raise UserError(
+                f"--params sets the CNN methods' extractor; --method {method} has its own"
+            )
         if plot is not None:
             if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
                 raise UserError(f"--plot {plot}: name a .png, .pdf or .svg file")
@@ -563,7 +588,7 @@ def seam(
                     "(scanCONTROL), --zero-invalid marks them invalid",
                     err=True,
                 )
-        results = _extract_scan(scan.profiles, method, net, groove, mirror, settings)
+        results = _extract_scan(scan.profiles, method, net, groove, mirror, settings, progress)
         pts = np.stack([r.points for r in results])
         ok = np.array([r.status is Status.OK for r in results])
         low = np.array([r.status is Status.LOW_CONFIDENCE for r in results])
@@ -625,7 +650,7 @@ def seam(
             if np.isfinite(truth[:, 2]).all(axis=1).sum() >= n // 2:
                 dev = path_deviation(path, truth[:, 2])
                 typer.echo(
-                    f"root-centre path vs simulated truth: rms {dev['rms_mm']:.3f} mm, "
+                    f"root-centre path vs the file's true points: rms {dev['rms_mm']:.3f} mm, "
                     f"p95 {dev['p95_mm']:.3f} mm, max {dev['max_mm']:.3f} mm"
                 )
         if plot is not None:

@@ -30,14 +30,8 @@ class OutputFormat(str, Enum):
     json = "json"
 
 
-class Units(str, Enum):
-    auto = "auto"
-    mm = "mm"
-    m = "m"
-
-
 class ProfileUnits(str, Enum):
-    """Units of a profile file's coordinates (labels: :class:`Units`)."""
+    """Units of a profile or label file's coordinates."""
 
     auto = "auto"
     mm = "mm"
@@ -63,6 +57,7 @@ class EvalMethod(str, Enum):
 
 
 _CHUNK = 256
+_FEATURE_SUFFIXES = (".csv", ".txt", ".tsv", ".json", ".jsonl", ".ndjson")
 
 
 _PARAMS_HELP = (
@@ -149,6 +144,13 @@ def _summary(results, console, title: str) -> None:
         table.add_row(s, str(c), f"{c / n:.1%}")
     console.print(table)
     console.print(f"median time per profile: {_median_ms(results):.3f} ms")
+    for hint, option in (("in metres?", "--units m"), ("in µm?", "--units um")):
+        k = sum(hint in r.message for r in results)
+        if k > len(results) / 2:
+            console.print(
+                f"note: {k} of {len(results)} profiles look like coordinates {hint[:-1]}; the "
+                f"extractor takes mm: read the file with {option}"
+            )
 
 
 def _plot(profiles, results, names, out_dir: Path, limit: int, max_abs: float = 1.0e4) -> int:
@@ -287,9 +289,18 @@ def extract(
         console = Console(stderr=True, quiet=not progress)
         settings = load_params_option(params)
         check_output_file(out, input, "features")
+        if fmt.value == "auto" and out.suffix.lower() not in _FEATURE_SUFFIXES:
+            raise UserError(
+                f"--out {out}: cannot tell the feature format from the suffix "
+                f"{out.suffix or '(none)'!r}; name a .csv, .jsonl or .json file, or give --format"
+            )
         if plot is not None and plot.exists() and not plot.is_dir():
             raise UserError(f"--plot {plot} is a file; name a directory for the plots")
         ps = _read(input, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units)
+        if settings is not None and method.value not in ("cnn", "cnn-only"):
+            raise UserError(
+                f"--params sets the CNN methods' extractor; --method {method.value} has its own"
+            )
         fx = _build(method.value, model, groove_type, mirror, settings)
         fx_groove = getattr(getattr(fx, "groove", None), "name", None)
         if ps.groove_type is not None and fx_groove is not None and ps.groove_type != fx_groove:
@@ -349,6 +360,11 @@ def evaluate(
             raise UserError(f"--out {out} is a file; evaluate writes a directory of results")
         if not wrong_mm > 0:
             raise UserError(f"--wrong-mm must be a positive distance in mm, got {wrong_mm}")
+        if data.suffix.lower() not in (".h5", ".hdf5") and data.is_file():
+            raise UserError(
+                f"{data}: evaluate needs a dataset file (.h5) with the true points; make one "
+                "from a profile file and your labels with `weldgroove import`"
+            )
         try:
             ps = read_profiles(data, fmt="h5")
         except ProfileFileError as exc:
@@ -365,6 +381,18 @@ def evaluate(
             if every
             else list(dict.fromkeys(m.value for m in method))  # in order, each once
         )
+        if settings is not None and not any(m.startswith("cnn") for m in methods):
+            raise UserError("--params sets the CNN methods' extractor; no cnn method is evaluated")
+        ids = [str(i) for i in range(len(profiles))]
+        try:
+            import h5py
+
+            with h5py.File(data, "r") as f:
+                if "meta/profile_id" in f:  # an imported file: the user's own ids
+                    raw = f["meta/profile_id"][: len(profiles)]
+                    ids = [v.decode() if isinstance(v, bytes) else str(v) for v in raw]
+        except OSError:
+            pass
         out.mkdir(parents=True, exist_ok=True)
         summary: dict[str, object] = {
             "data": str(data),
@@ -397,9 +425,7 @@ def evaluate(
             m["wall_s"] = round(wall, 3)
             summary["methods"][name] = m  # type: ignore[index]
             all_results[name] = results
-            write_features(
-                out / f"features_{name}.csv", results, [str(i) for i in range(len(results))]
-            )
+            write_features(out / f"features_{name}.csv", results, ids)
             Console(stderr=True).print(
                 f"{name}: inner mean {m['inner']['mean_mm']:.3f} mm, p95 {m['inner']['p95_mm']:.3f}"
                 f" mm; all mean {m['all']['mean_mm']:.3f} mm; wrong-ok "
@@ -414,7 +440,11 @@ def evaluate(
                 ds = load_dataset(data, None if limit is None else slice(0, limit))
             except DatasetError as exc:
                 raise UserError(str(exc)) from None
-            extra = {"data": str(data), "model": model}
+            extra = {
+                "data": str(data),
+                "model": model,
+                "extractor_params": summary["extractor_params"],
+            }
             method_extra = {k: {"wall_s": v["wall_s"]} for k, v in summary["methods"].items()}  # type: ignore[union-attr]
             write_report(
                 out,
@@ -454,12 +484,20 @@ def import_(
     zero_invalid: ZeroInvalidOpt = False,
     invalid_value: InvalidValueOpt = None,
     units: UnitsOpt = ProfileUnits.auto,
-    label_units: Units = typer.Option(Units.auto, "--label-units", help="Units of the labels."),
+    label_units: ProfileUnits = typer.Option(
+        ProfileUnits.auto, "--label-units", help="Units of the labels (auto: as for profiles)."
+    ),
+    any_status: bool = typer.Option(
+        False,
+        "--any-status",
+        help="Import rows whatever their status column says (default: extract's verdicts other "
+        "than ok are left out, as points no one reviewed).",
+    ),
     mirror: bool = typer.Option(
         False, "--mirror", help="Scanner mounted the other way round: x → −x of everything."
     ),
     max_gap: float = typer.Option(
-        25.0, "--max-gap", help="Refuse a label point farther than this from its profile, mm."
+        25.0, "--max-label-gap", help="Refuse a label point farther than this from its profile, mm."
     ),
 ) -> None:
     """Make a dataset file from your own labelled scans, for evaluate and train.
@@ -483,7 +521,7 @@ def import_(
         if groove_type not in GROOVES:
             raise UserError(f"--groove-type {groove_type!r}: choose one of {', '.join(GROOVES)}")
         if not (math.isfinite(max_gap) and max_gap > 0):
-            raise UserError(f"--max-gap must be a positive distance in mm, got {max_gap}")
+            raise UserError(f"--max-label-gap must be a positive distance in mm, got {max_gap}")
         check_output_file(out, input, "dataset")
         check_output_file(out, labels, "dataset")
         ps = _read(input, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units)
@@ -499,6 +537,7 @@ def import_(
                 mirror=mirror,
                 label_units=label_units.value,
                 max_gap_mm=max_gap,
+                any_status=any_status,
                 config={"command": shlex.join(["weldgroove", *sys.argv[1:]])},
             )
         except ProfileFileError as exc:
@@ -510,11 +549,18 @@ def import_(
             left.append(f"{summary.n_unlabelled} without a label row")
         if summary.n_incomplete:
             left.append(f"{summary.n_incomplete} with a point left empty")
+        for st, c in sorted(summary.n_status.items(), key=lambda kv: -kv[1]):
+            left.append(f"{c} with status {st} (not reviewed: --any-status imports them)")
         Console(stderr=True).print(
             f"{summary.n_written} labelled {groove_type} profiles of {len(ps.profiles)} from "
             f"{input} ({ps.units}; labels {summary.label_units}) → {out}"
             + (f"; left out: {', '.join(left)}" if left else "")
             + f"; labels at most {summary.max_gap_mm:.2f} mm from their profiles' points"
+            + (
+                f"; {summary.n_far_points} points beyond ±1e4 mm stored as invalid"
+                if summary.n_far_points
+                else ""
+            )
         )
 
 

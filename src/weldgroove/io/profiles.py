@@ -20,8 +20,9 @@ docs/extractor.md, "Profile files", is the user's description; in short:
 - Both CSVs: ``#`` comment lines anywhere and an Excel ``sep=;`` first line are skipped; the
   delimiter is the ``sep=`` one, else the first other line's ``;`` or tab (``,`` otherwise;
   ``.tsv`` is tab); with ``;`` or tab a decimal comma reads as a decimal point. UTF-8 with or
-  without a byte-order mark, CRLF line ends, quoted cells; ``.gz`` compressed; comment lines and
-  the header may be Windows-1252 (a note says so), data lines must be UTF-8.
+  without a byte-order mark, CRLF or CR-only line ends, quoted cells; ``.gz`` compressed; comment
+  lines above the header and the header may be Windows-1252 (a note says so), later lines must be
+  UTF-8.
 - **NumPy** ``.npy``: (M, 2) or (N, M, 2).
 - **HDF5** dataset files (:func:`weldgroove.io.dataset.load_dataset`), the ``profiles`` dataset,
   always mm with NaN for invalid (so the conventions below do not apply and are refused).
@@ -250,6 +251,10 @@ def _open_text(path: Path) -> Iterator[_Text]:
             if start[:2] == b"\x1f\x8b":
                 raw = stack.enter_context(gzip.GzipFile(fileobj=raw, mode="rb"))
                 start = raw.peek(4)[:4]
+            head = raw.peek(1 << 16)
+            if b"\r" in head and b"\n" not in head:
+                # CR-only line ends (classic Mac Excel): made LF for the line reader
+                raw = io.BufferedReader(io.BytesIO(raw.read().replace(b"\r", b"\n")))
             text = _preamble(path, raw, start, pos)
             yield text
         except UnicodeDecodeError:
@@ -657,7 +662,7 @@ def _read_wide(
                 _float(c, path, line, f"column {j + skip + 1}", comma) for j, c in enumerate(cells)
             ]
         if first:
-            if header is None and _x_row(vals[:-1] if closed else vals):
+            if (header is None or x_pitch is None) and _x_row(vals[:-1] if closed else vals):
                 if x_pitch is not None:
                     rising = vals[1] > vals[0]
                     raise ProfileFileError(
@@ -985,49 +990,60 @@ def _feature_number(v: object, path: Path, line: int, col: str, comma: bool) -> 
     return float(v)
 
 
+def _json_records(
+    path: Path, fh, suffix: str
+) -> tuple[list[tuple[int, dict[str, object]]], bool, int]:
+    """(line, record) pairs of a JSON-lines (one object a line) or JSON-array feature file."""
+    if suffix != ".json":
+        recs = []
+        for i, text in enumerate(fh, start=1):
+            if not text.strip():
+                continue
+            try:
+                obj = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise ProfileFileError(f"{path}:{i}: not a JSON object ({exc.msg})") from None
+            if not isinstance(obj, dict):
+                raise ProfileFileError(f"{path}:{i}: not a JSON object")
+            recs.append((i, obj))
+        return recs, False, recs[0][0] if recs else 1
+    try:
+        arr = json.load(fh)
+    except json.JSONDecodeError as exc:
+        raise ProfileFileError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
+    if not isinstance(arr, list) or not all(isinstance(o, dict) for o in arr):
+        raise ProfileFileError(f"{path}: a JSON feature file is an array of objects")
+    return [(i + 1, o) for i, o in enumerate(arr)], False, 1
+
+
 def _feature_records(path: Path) -> tuple[list[tuple[int, dict[str, object]]], bool, int]:
     """(line, record) pairs of a CSV, JSON-lines or JSON-array feature file; whether string
     cells use a decimal comma; the line that names the columns (a CSV's header, else the first
     record's)."""
     suffix = path.suffix.lower()
-    with path.open("r", **_TEXT) as fh:
-        if suffix in (".jsonl", ".ndjson"):
-            recs = []
-            for i, text in enumerate(fh, start=1):
-                if not text.strip():
-                    continue
-                try:
-                    obj = json.loads(text)
-                except json.JSONDecodeError as exc:
-                    raise ProfileFileError(f"{path}:{i}: not a JSON object ({exc.msg})") from None
-                if not isinstance(obj, dict):
-                    raise ProfileFileError(f"{path}:{i}: not a JSON object")
-                recs.append((i, obj))
-            return recs, False, recs[0][0] if recs else 1
-        if suffix == ".json":
-            try:
-                arr = json.load(fh)
-            except json.JSONDecodeError as exc:
-                raise ProfileFileError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
-            if not isinstance(arr, list) or not all(isinstance(o, dict) for o in arr):
-                raise ProfileFileError(f"{path}: a JSON feature file is an array of objects")
-            return [(i + 1, o) for i, o in enumerate(arr)], False, 1
-        reader, comma = _csv_reader(fh, path)
+    if suffix in (".jsonl", ".ndjson", ".json"):
+        with path.open("r", **_TEXT) as fh:
+            return _json_records(path, fh, suffix)
+
+    # A CSV as the profile reader opens one: gzip, `#` comment and `sep=` lines, a
+    # Windows-1252 header (a spreadsheet's save), CR-only line ends.
+    with _open_text(path) as text:
+        reader = text.rows()
         header = next((row for row in reader if not _blank(row)), None)
         if header is None:
             raise ProfileFileError(f"{path}:1: empty file")
         cols = [h.strip().lower() for h in header]
-        head_line = reader.line_num
+        head_line = text.pos[0]
         recs = []
         for row in reader:
             if _blank(row) or all(not c.strip() for c in row):
                 continue
             if len(row) != len(cols):
                 raise ProfileFileError(
-                    f"{path}:{reader.line_num}: {len(row)} fields, the header has {len(cols)}"
+                    f"{path}:{text.pos[0]}: {len(row)} fields, the header has {len(cols)}"
                 )
-            recs.append((reader.line_num, dict(zip(cols, row, strict=True))))
-        return recs, comma, head_line
+            recs.append((text.pos[0], dict(zip(cols, row, strict=True))))
+        return recs, text.comma, head_line
 
 
 def read_features(path: str | Path, num_points: int | None = None) -> FeatureTable:
@@ -1074,7 +1090,13 @@ def read_features(path: str | Path, num_points: int | None = None) -> FeatureTab
             k = 0
             while f"p{k + 1}_x" in keys:
                 k += 1
-    if k is None or k < 1:
+            later = sorted(c for c in keys if re.fullmatch(r"p\d+_[xz]", c) and int(c[1:-2]) > k)
+            if later:
+                raise ProfileFileError(
+                    f"{path}:{head_line}: column {later[0]!r} without 'p{k + 1}_x' (the point "
+                    "columns run p1_x, p1_z, p2_x, … without a gap)"
+                )
+    if k < 1:
         raise ProfileFileError(f"{path}:{head_line}: no point columns (p1_x, p1_z, …)")
     names: list[str] = []
     lines: list[int] = []
@@ -1158,6 +1180,11 @@ def write_features(
     path = Path(path)
     if fmt == "auto":
         suffix = path.suffix.lower()
+        if suffix not in (".csv", ".txt", ".tsv", ".json", ".jsonl", ".ndjson"):
+            raise ValueError(
+                f"{path}: cannot tell the feature format from the suffix {suffix or '(none)'!r}; "
+                "name a .csv, .jsonl or .json file (or give the format)"
+            )
         fmt = "json" if suffix == ".json" else "jsonl" if suffix in (".jsonl", ".ndjson") else "csv"
     if fmt not in ("csv", "jsonl", "json"):
         raise ValueError(f"feature format must be 'csv', 'jsonl' or 'json', got {fmt!r}")
