@@ -736,3 +736,31 @@ def test_bead_sagitta_of_a_major_arc_is_its_bulge():
         pts = np.array([[-10.0, 240.0], p2, p3, p4, [10.0, 240.0]])
         corr = SimpleNamespace(models=models, apex=False, points=pts)
         assert abs(_bead_sagitta(corr, g)) == pytest.approx(want, abs=1e-9)
+
+
+def test_cli_says_when_a_scan_reads_better_mirrored(tmp_path, groove):
+    """A scan from a scanner mounted the other way round (brace on +x) is not ok anywhere; the
+    summary says that read mirrored it would be, and with --mirror it is."""
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+
+    _, p = groove
+    rng = np.random.default_rng(0)
+    scans = []
+    for _ in range(12):
+        q = p[::-1].copy()
+        q[:, 0] *= -1.0
+        q[:, 1] += rng.normal(0.0, 0.01, len(q))
+        scans.append(q)
+    src = tmp_path / "mirrored.npy"
+    np.save(src, np.array(scans))
+    r = CliRunner().invoke(app, ["extract", str(src), "--out", str(tmp_path / "f.csv")])
+    said = " ".join(r.output.split())
+    assert r.exit_code == 0 and "0 of 12 profiles are ok" in said and "with --mirror" in said, said
+    r = CliRunner().invoke(
+        app, ["extract", str(src), "--out", str(tmp_path / "g.csv"), "--mirror", "--no-progress"]
+    )
+    rows = (tmp_path / "g.csv").read_text().splitlines()[1:]
+    assert r.exit_code == 0 and sum(row.split(",")[1] == "ok" for row in rows) >= 10
+    assert "with --mirror" not in r.output

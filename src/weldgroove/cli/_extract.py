@@ -153,6 +153,32 @@ def _summary(results, console, title: str) -> None:
             )
 
 
+def _mirror_hint(fx, profiles, results, mirror: bool, n_try: int = 20) -> str:
+    """A note when almost no profile is ok (≤ 2 %) but a fifth or more of a sample would be, read
+    the other way round (brace on +x: a scanner mounted the other way round), else ''."""
+    import numpy as np
+
+    from ..extract import FeatureExtractor
+    from ..features import Status
+
+    if not isinstance(fx, FeatureExtractor) or len(results) < 10:
+        return ""
+    ok = sum(r.status is Status.OK for r in results)
+    if ok > 0.02 * len(results):
+        return ""
+    other = FeatureExtractor(model=fx.model, method=fx.method, mirror=not mirror, params=fx.params)
+    idx = np.linspace(0, len(profiles) - 1, min(n_try, len(profiles))).astype(int)
+    ok_other = sum(other(profiles[i]).status is Status.OK for i in idx)
+    if ok_other < max(3, 0.2 * len(idx)):
+        return ""
+    flag = "without --mirror" if mirror else "with --mirror"
+    return (
+        f"note: {ok} of {len(results)} profiles are ok, but {ok_other} of {len(idx)} tried are "
+        f"ok {flag} (read the other way round: the brace on the other side); a scanner mounted "
+        "the other way round?"
+    )
+
+
 def _plot(profiles, results, names, out_dir: Path, limit: int, max_abs: float = 1.0e4) -> int:
     """Draw the first ``limit`` profiles: the points the extractor took as valid (finite and
     within ±``max_abs``, its ``max_abs_mm``), noise, the initial estimate, the feature points and
@@ -320,6 +346,9 @@ def extract(
             f"{len(results)} profiles from {input} ({ps.fmt}, {ps.units}) → {out} in {wall:.2f} s"
         )
         _summary(results, Console(stderr=True), f"weldgroove extract --method {method.value}")
+        hint = _mirror_hint(fx, ps.profiles, results, mirror)
+        if hint:
+            Console(stderr=True).print(hint)
         if plot is not None:
             max_abs = getattr(getattr(fx, "params", None), "max_abs_mm", 1.0e4)
             n = _plot(ps.profiles, results, ps.names, plot, plot_limit, float(max_abs))
