@@ -524,6 +524,15 @@ def _bead_sagitta(corr: CorrectionResult, groove: GrooveType) -> float | None:
     return -e if dot > 0 else e
 
 
+def _short(value: float, limit: float, scale: float, digits: int = 0) -> str:
+    """``value · scale`` with ``digits`` decimals, more where it would print as ``limit``."""
+    for d in range(digits, digits + 4):
+        text = f"{value * scale:.{d}f}"
+        if text != f"{limit * scale:.{d}f}":
+            return text
+    return text
+
+
 def _argmax(values: list[float]) -> int:
     """``numpy.argmax`` of a short list of floats: the first largest, or the first NaN."""
     k = 0
@@ -616,12 +625,15 @@ def decide_status(
         cov = corr.coverage[s]
         if cov < params.min_coverage:
             return Status.LOW_CONFIDENCE, (
-                f"segment {s} covered {cov:.0%}, below {params.min_coverage:.0%}"
+                f"segment {s} covered {_short(cov, params.min_coverage, 100)}%, below "
+                f"{params.min_coverage:.0%}"
             )
         r = corr.segment_rms[s]
         lim = params.max_bead_rms_mm if s == "bead" else params.max_segment_rms_mm
         if not (r <= lim):
-            return Status.LOW_CONFIDENCE, f"segment {s} fit rms {r:.3f} mm above {lim} mm"
+            return Status.LOW_CONFIDENCE, (
+                f"segment {s} fit rms {_short(r, lim, 1, 3)} mm above {lim} mm"
+            )
     for s in groove.segment_names:
         ext = corr.extent.get(s, math.nan)
         if s != "bead" and math.isfinite(ext) and ext < params.min_side_extent:
