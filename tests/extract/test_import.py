@@ -95,6 +95,10 @@ def test_import_round_trip_then_evaluate(tmp_path, grooves):
         np.testing.assert_allclose(ds.profiles[row, :n], profiles[i], atol=1e-4, equal_nan=True)
     np.testing.assert_array_equal(ds.pose, np.broadcast_to(np.eye(4), (4, 4, 4)))
     assert ds.attrs["config"]["source"] == "weldgroove import"
+    r = CliRunner().invoke(app, ["info", str(out)])
+    assert r.exit_code == 0 and f"imported from {prof} (mm) with the labels of {lab}" in " ".join(
+        r.output.split()
+    ), r.output
 
     # evaluate reads it: RANSAC finds the constructed corners (exact grooves: ≤ 0.05 mm)
     res_dir = tmp_path / "eval"

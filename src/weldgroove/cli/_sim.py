@@ -160,11 +160,20 @@ def info(file: Path = typer.Argument(..., help="Dataset file (.h5).")) -> None:
             f"{file}: schema v{a['schema_version']}, {len(ds)} profiles x {ds.profiles.shape[1]} points"
         )
         typer.echo(f"groove {ds.groove_type} ({', '.join(ds.point_names)}); scanner {ds.spec.name}")
-        typer.echo(
-            f"created {a.get('created')} by weldgroove {a.get('version')}; "
-            f"distribution {gen.get('distribution', '?')}, seed {cfg.get('seed', '?')}, mode {cfg.get('mode', '?')}, "
-            f"backend {cfg.get('backend', gen.get('backend', '?'))}"
-        )
+        if cfg.get("source") == "weldgroove import":
+            typer.echo(
+                f"created {a.get('created')} by weldgroove {a.get('version')}; imported from "
+                f"{cfg.get('profiles')} ({cfg.get('profile_units')}) with the labels of "
+                f"{cfg.get('labels')} ({cfg.get('label_units')})"
+                + ("; poses given" if cfg.get("poses") else "; no poses (identity)")
+                + ("; mirrored" if cfg.get("mirror") else "")
+            )
+        else:
+            typer.echo(
+                f"created {a.get('created')} by weldgroove {a.get('version')}; distribution "
+                f"{gen.get('distribution', '?')}, seed {cfg.get('seed', '?')}, mode "
+                f"{cfg.get('mode', '?')}, backend {cfg.get('backend', gen.get('backend', '?'))}"
+            )
         valid = np.isfinite(ds.profiles[..., 0]).mean()
         typer.echo(f"valid points {100 * valid:.1f} %")
         for k in (
