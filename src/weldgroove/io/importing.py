@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..features import Status
 from ..grooves import get_groove
 from .profiles import (
     _MAX_ABS,
@@ -214,8 +215,7 @@ def import_labelled(
         check_scan_order(profiles.names, profiles.source)
     index = {name: i for i, name in enumerate(profiles.names)}
     pts, units = apply_conventions(labels.points, units=label_units)
-    verdicts = {"low_confidence", "correction_rejected", "no_groove", "too_few_points"}
-    verdicts.add("invalid_input")
+    verdicts = {st.value for st in Status} - {Status.OK.value}  # extract's, not reviewed
     rows: list[int] = []  # label row of each written profile
     src: list[int] = []  # its profile's index in the profile file
     incomplete = 0
