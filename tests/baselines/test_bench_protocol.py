@@ -109,3 +109,18 @@ def test_bench_script_refuses_a_model_of_another_groove_type():
     with pytest.raises(SystemExit) as exc:
         mod.main(["--groove", "vgroove", "--n", "1", "--model", "tjoint-v1"])
     assert str(exc.value) == "error: a vgroove dataset, the model 'tjoint-v1' is for tjoint"
+
+
+@pytest.mark.parametrize("groove_type", ["tjoint", "vgroove"])
+def test_baselines_do_not_depend_on_the_column_order(groove_type):
+    """A profile whose columns run from +x to -x is read in rising x, as the CNN extractor reads
+    it: the same points, status and (reversed) noise mask as in rising order. (RANSAC's draws
+    follow the point order: descending columns used to give another result, 0.05 mm apart and
+    once another status.)"""
+    profiles, _ = synthetic_set(groove_type, 6, seed=5, noise="rough")
+    for ext in (RansacExtractor(groove_type), DerivativeExtractor(groove_type)):
+        for p in profiles:
+            a, b = ext(p), ext(p[::-1])
+            assert a.status is b.status and a.message == b.message
+            np.testing.assert_array_equal(a.points, b.points)
+            np.testing.assert_array_equal(a.noise_mask, b.noise_mask[::-1])

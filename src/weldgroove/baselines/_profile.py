@@ -154,6 +154,26 @@ def contiguous_groups(points: np.ndarray, gap: float, reach: int = 1) -> np.ndar
     return rank[lab]
 
 
+def runs_falling(profile: object) -> bool:
+    """Whether a numeric (M, 2) profile's x falls along its columns (most steps between valid
+    points negative): such a profile is read reversed, in rising x, as the CNN extractor reads
+    it, so that a result does not depend on the column order."""
+    try:
+        arr = np.asarray(profile, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        return False
+    x = arr[np.isfinite(arr).all(axis=1), 0]
+    dx = np.diff(x)
+    return int((dx < 0).sum()) > int((dx > 0).sum())
+
+
+def reverse_noise(res: GrooveFeatures) -> GrooveFeatures:
+    """A result found on the reversed profile, with its noise mask in the input's column order."""
+    return replace(res, noise_mask=np.asarray(res.noise_mask)[::-1].copy())
+
+
 def mirror_profile(profile: object) -> object:
     """A profile as a scanner mounted the other way round would report it: x → −x, columns
     reversed (so x still increases). Anything that is not a numeric (M, 2) array is returned

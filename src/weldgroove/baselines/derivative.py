@@ -17,7 +17,14 @@ import numpy as np
 from ..features import GrooveFeatures, Status, failed
 from ..fit import point_segment_distance
 from ..grooves import get_groove
-from ._profile import invalid_result, mirror_profile, unmirror_features, validate_profile
+from ._profile import (
+    invalid_result,
+    mirror_profile,
+    reverse_noise,
+    runs_falling,
+    unmirror_features,
+    validate_profile,
+)
 
 
 @dataclass(frozen=True)
@@ -118,6 +125,11 @@ class DerivativeExtractor:
 
     def __call__(self, profile: np.ndarray) -> GrooveFeatures:
         """Feature points of one profile (M, 2); never raises on bad profile data."""
+        if runs_falling(profile):  # columns from +x to -x: read in rising x
+            return reverse_noise(self._oriented(np.asarray(profile)[::-1]))
+        return self._oriented(profile)
+
+    def _oriented(self, profile: np.ndarray) -> GrooveFeatures:
         if self.mirror:
             return unmirror_features(self._detect(mirror_profile(profile)))
         return self._detect(profile)

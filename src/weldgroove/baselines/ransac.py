@@ -41,6 +41,8 @@ from ._profile import (
     contiguous_groups,
     invalid_result,
     mirror_profile,
+    reverse_noise,
+    runs_falling,
     stage,
     unmirror_features,
     validate_profile,
@@ -906,7 +908,21 @@ class RansacExtractor:
 
     # ---------------------------------------------------------------------------------------
     def fit(self, profile: np.ndarray) -> RansacResult:
-        """Run the parametrisation on one profile (M, 2) and return all its evidence."""
+        """Run the parametrisation on one profile (M, 2) and return all its evidence. A profile
+        whose x falls along its columns is read reversed, in rising x (as the CNN extractor reads
+        it; the sampler's draws follow the point order), and its result mapped back."""
+        if runs_falling(profile):
+            res = self._fit_oriented(np.asarray(profile)[::-1])
+            m = res.features.noise_mask.shape[0]
+            return replace(
+                res,
+                features=reverse_noise(res.features),
+                valid_index=(m - 1 - res.valid_index)[::-1].copy(),
+                noise={k: np.sort(m - 1 - v) for k, v in res.noise.items()},
+            )
+        return self._fit_oriented(profile)
+
+    def _fit_oriented(self, profile: np.ndarray) -> RansacResult:
         if not self.mirror:
             return self._fit(profile)
         res = self._fit(mirror_profile(profile))
