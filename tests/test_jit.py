@@ -77,3 +77,37 @@ def test_bare_decorator_and_options():
     assert f(1) == 2 and g(1) == 0
     with pytest.raises(TypeError, match="keyword options"):
         _jit.njit("float64(float64)")
+
+
+def test_is_cached_tells_a_fresh_cache_from_a_filled_one(tmp_path):
+    """is_cached: False in a process whose NUMBA_CACHE_DIR is empty (so the CLI can say the
+    kernels are being compiled), True once a kernel has been compiled and saved there."""
+    import subprocess
+    import sys
+
+    code = (
+        "from weldgroove._jit import is_cached\n"
+        "from weldgroove.correct import _row_dist\n"
+        "import numpy as np\n"
+        "before = is_cached(_row_dist)\n"
+        "_row_dist(np.zeros((2, 2)), np.ones((2, 2)))\n"
+        "print(before, is_cached(_row_dist))\n"
+    )
+    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert out == ["False", "True"]
+
+
+def test_compile_note_is_said_once_and_only_for_a_cold_cache(monkeypatch, capsys):
+    from weldgroove import _jit
+    from weldgroove.cli import _common
+
+    for cached, says in ((True, False), (False, True)):
+        monkeypatch.setattr(_common, "_NOTED", set())
+        monkeypatch.setattr(_jit, "is_cached", lambda f, c=cached: c)
+        _common.compile_note()
+        _common.compile_note()
+        err = capsys.readouterr().err
+        assert err.count("compiling the corner-correction kernels") == (1 if says else 0)

@@ -23,7 +23,7 @@ from typing import Any
 import numba
 from numba.core import config
 
-__all__ = ["fallback_cache_dir", "njit"]
+__all__ = ["fallback_cache_dir", "is_cached", "njit"]
 
 _log = logging.getLogger("weldgroove")
 _warned: set[str] = set()
@@ -102,3 +102,12 @@ def njit(*args: Any, **options: Any) -> Any:
     if args:
         raise TypeError("njit takes keyword options only (signatures are not used here)")
     return lambda func: _compile(func, options)
+
+
+def is_cached(func: Any) -> bool | None:
+    """Whether numba's on-disk cache holds a compiled ``func`` (an ``njit(cache=True)`` kernel):
+    True / False, or None where that cannot be told (no cache, another numba layout)."""
+    try:
+        return bool(os.path.exists(func._cache._cache_file._index_path))
+    except Exception:  # numba internals: a hint only, never an error
+        return None

@@ -47,3 +47,24 @@ def check_output_file(out: Path, source: Path | None, what: str, option: str = "
     above = next((a for a in out.parents if a.exists()), None)
     if above is not None and not above.is_dir():
         raise UserError(f"{option} {out}: {above} is a file, not a folder")
+
+
+_NOTED: set[str] = set()
+
+
+def compile_note() -> None:
+    """Say once, before the first extraction of a fresh install, that the corner-correction
+    kernels are being compiled (20-45 s, cached on disk afterwards) — else the first progress bar
+    sits still that long without a word."""
+    if "compile" in _NOTED:
+        return
+    _NOTED.add("compile")
+    from .._jit import is_cached
+    from ..correct import _correct_profile
+
+    if is_cached(_correct_profile) is False:
+        typer.echo(
+            "compiling the corner-correction kernels (the first run of this install: 20-45 s; "
+            "cached on disk after that) …",
+            err=True,
+        )

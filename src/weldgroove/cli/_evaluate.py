@@ -12,7 +12,7 @@ from typing import Any
 
 import typer
 
-from ._common import UserError, check_output_file, user_errors
+from ._common import UserError, check_output_file, compile_note, user_errors
 from ._extract import (
     _PARAMS_HELP,
     InputFormat,
@@ -184,6 +184,7 @@ def demo(
         )
         ds = load_dataset(path)
         methods = ["cnn", "cnn-only"] + ([] if no_ransac else ["ransac"])
+        compile_note()
         results = _run_methods(ds.profiles, methods, net, "tjoint", seed)
         console.print("timing the stages on 300 profiles …")
         b = run_bench(
@@ -368,6 +369,8 @@ def _extract_scan(
 
     from ..extract import make_extractor
 
+    if method.startswith("cnn"):
+        compile_note()
     try:
         fx = make_extractor(
             method, model=net, groove_type=groove_type, mirror=mirror, seed=0, params=params

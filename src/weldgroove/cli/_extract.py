@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import UserError, check_output_file, user_errors
+from ._common import UserError, check_output_file, compile_note, user_errors
 
 
 class InputFormat(str, Enum):
@@ -82,6 +82,8 @@ def _build(method: str, model: str, groove_type: str, mirror: bool, params=None)
     from ..extract import make_extractor
     from ..model.runtime import ModelError
 
+    if method in ("cnn", "cnn-only"):
+        compile_note()
     try:
         return make_extractor(
             method, model=model, groove_type=groove_type, mirror=mirror, params=params
