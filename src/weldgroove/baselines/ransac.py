@@ -841,6 +841,18 @@ def _half_arc_point(p2: np.ndarray, p4: np.ndarray, between: np.ndarray) -> np.n
     return path[k] + f * (path[k + 1] - path[k])
 
 
+def _columns_reversed(res: RansacResult, features: GrooveFeatures) -> RansacResult:
+    """A result found on the profile's columns in reverse order, with ``features`` mapped back
+    and its column indices (valid points, noise per type) in the input's order."""
+    m = features.noise_mask.shape[0]
+    return replace(
+        res,
+        features=features,
+        valid_index=(m - 1 - res.valid_index)[::-1].copy(),
+        noise={k: np.sort(m - 1 - v) for k, v in res.noise.items()},
+    )
+
+
 class RansacExtractor:
     """Feature points of weld-groove profiles by RANSAC groove parametrisation.
 
@@ -913,26 +925,14 @@ class RansacExtractor:
         it; the sampler's draws follow the point order), and its result mapped back."""
         if runs_falling(profile):
             res = self._fit_oriented(np.asarray(profile)[::-1])
-            m = res.features.noise_mask.shape[0]
-            return replace(
-                res,
-                features=reverse_noise(res.features),
-                valid_index=(m - 1 - res.valid_index)[::-1].copy(),
-                noise={k: np.sort(m - 1 - v) for k, v in res.noise.items()},
-            )
+            return _columns_reversed(res, reverse_noise(res.features))
         return self._fit_oriented(profile)
 
     def _fit_oriented(self, profile: np.ndarray) -> RansacResult:
         if not self.mirror:
             return self._fit(profile)
         res = self._fit(mirror_profile(profile))
-        m = res.features.noise_mask.shape[0]
-        return replace(
-            res,
-            features=unmirror_features(res.features),
-            valid_index=(m - 1 - res.valid_index)[::-1].copy(),
-            noise={k: np.sort(m - 1 - v) for k, v in res.noise.items()},
-        )
+        return _columns_reversed(res, unmirror_features(res.features))
 
     def _fit(self, profile: np.ndarray) -> RansacResult:
         t0 = time.perf_counter()
