@@ -23,6 +23,7 @@ from ._extract import (
     UnitsOpt,
     XPitchOpt,
     ZeroInvalidOpt,
+    _read,
     load_params_option,
 )
 
@@ -294,7 +295,7 @@ def _read_scan(
     import numpy as np
 
     from ..io.importing import check_scan_order, read_poses
-    from ..io.profiles import ProfileFileError, read_profiles
+    from ..io.profiles import ProfileFileError
 
     if not data.exists():
         raise UserError(f"{data}: no such file")
@@ -342,23 +343,11 @@ def _read_scan(
             if poses is not None:
                 pose, poses_from = read_poses(poses, len(ds)), f"{poses} (not the dataset's)"
             return _Scan(profiles, pose, ds.meta, truth, ds.groove_type, "h5", got, poses_from)
-        ps = read_profiles(
-            data,
-            fmt=fmt,
-            x_pitch=x_pitch,
-            zero_invalid=zero_invalid,
-            units=units,
-            invalid_values=invalid_values,
-            skip_columns=skip_columns,
-        )
-        for note in ps.notes:
-            typer.echo(f"note: {data}: {note}", err=True)
+        ps = _read(data, fmt, x_pitch, skip_columns, zero_invalid, invalid_values, units)
         check_scan_order(ps.names, str(data))
         pose = read_poses(poses, len(ps))  # type: ignore[arg-type]
     except ProfileFileError as exc:
         raise UserError(str(exc)) from None
-    except ValueError as exc:  # an option's value (--invalid-value nan)
-        raise UserError(f"{data}: {str(exc).splitlines()[0]}") from None
     return _Scan(ps.profiles, pose, {}, None, None, ps.fmt, ps.units, str(poses))
 
 

@@ -258,8 +258,16 @@ _MIRROR_HELP = (
 )
 
 
-def _read(input: Path, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units):
-    """read_profiles with the CLI's options; its notes printed, one line each."""
+def _read(
+    input: Path,
+    input_format: str,
+    x_pitch: float | None,
+    skip_columns: int,
+    zero_invalid: bool,
+    invalid_value: list[float] | tuple[float, ...] | None,
+    units: str,
+):  # -> ProfileSet
+    """read_profiles with the CLI's options (their values); its notes printed, one line each."""
     from ..io.profiles import ProfileFileError, read_profiles
 
     bad = [v for v in invalid_value or () if not math.isfinite(v)]
@@ -268,10 +276,10 @@ def _read(input: Path, input_format, x_pitch, skip_columns, zero_invalid, invali
     try:
         ps = read_profiles(
             input,
-            fmt=input_format.value,
+            fmt=input_format,
             x_pitch=x_pitch,
             zero_invalid=zero_invalid,
-            units=units.value,
+            units=units,
             invalid_values=tuple(invalid_value or ()),
             skip_columns=skip_columns,
         )
@@ -324,7 +332,15 @@ def extract(
             )
         if plot is not None and plot.exists() and not plot.is_dir():
             raise UserError(f"--plot {plot} is a file; name a directory for the plots")
-        ps = _read(input, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units)
+        ps = _read(
+            input,
+            input_format.value,
+            x_pitch,
+            skip_columns,
+            zero_invalid,
+            invalid_value,
+            units.value,
+        )
         if settings is not None and method.value not in ("cnn", "cnn-only"):
             raise UserError(
                 f"--params sets the CNN methods' extractor; --method {method.value} has its own"
@@ -555,7 +571,15 @@ def import_(
             raise UserError(f"--max-label-gap must be a positive distance in mm, got {max_gap}")
         check_output_file(out, input, "dataset")
         check_output_file(out, labels, "dataset")
-        ps = _read(input, input_format, x_pitch, skip_columns, zero_invalid, invalid_value, units)
+        ps = _read(
+            input,
+            input_format.value,
+            x_pitch,
+            skip_columns,
+            zero_invalid,
+            invalid_value,
+            units.value,
+        )
         try:
             table = read_features(labels)
             pose = None if poses is None else read_poses(poses, len(ps.profiles))
