@@ -16,13 +16,42 @@ app = typer.Typer(
 )
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        typer.echo(__version__)
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
+def _root(
+    version: bool = typer.Option(
+        False,
+        "--version",
+        callback=_print_version,
+        is_eager=True,
+        help="Print the package version and exit.",
+    ),
+) -> None:
     """Feature points of weld grooves in laser line scanner profiles."""
 
 
 for _module in (_sim, _model, _extract, _evaluate, _blender):
     _module.register(app)
+
+
+def _one_line_summaries(typer_app: typer.Typer) -> None:
+    """Give every command the first paragraph of its docstring, joined into one line, as its
+    summary in ``weldgroove --help`` (Typer's rich help keeps the docstring's line breaks there,
+    which breaks the summaries mid-sentence)."""
+    import inspect
+
+    for info in typer_app.registered_commands:
+        if info.short_help is None and info.callback is not None:
+            doc = inspect.cleandoc(info.callback.__doc__ or "")
+            first = doc.split("\n\n")[0]
+            info.short_help = " ".join(first.split()) or None
 
 
 @app.command()
@@ -31,6 +60,9 @@ def version() -> None:
     from .. import __version__
 
     typer.echo(__version__)
+
+
+_one_line_summaries(app)
 
 
 def _terminate(signum: int, frame: object) -> None:
