@@ -89,8 +89,11 @@ def test_exported_graph_has_2d_convolutions_and_no_batch_norm(exported):
     ops = [n.op_type for n in graph.node]
     convs = [n for n in graph.node if n.op_type == "Conv"]
     assert len(convs) == 6 and "BatchNormalization" not in ops
+    weights = {t.name: t for t in graph.initializer}
     for node in convs:
-        kernel = next(a for a in node.attribute if a.name == "kernel_shape").ints
+        # kernel_shape is optional in ONNX (older exporters leave it to the weight's shape)
+        attr = next((a for a in node.attribute if a.name == "kernel_shape"), None)
+        kernel = list(attr.ints) if attr is not None else list(weights[node.input[1]].dims[2:])
         assert len(kernel) == 2 and kernel[0] == 1
 
 
