@@ -57,9 +57,7 @@ def _one_line_summaries(typer_app: typer.Typer) -> None:
 @app.command()
 def version() -> None:
     """Print the package version."""
-    from .. import __version__
-
-    typer.echo(__version__)
+    _print_version(True)
 
 
 _one_line_summaries(app)
