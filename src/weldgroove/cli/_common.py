@@ -10,6 +10,12 @@ from pathlib import Path
 import typer
 
 
+def say(message: str) -> None:
+    """One line of information on stderr, as written: no wrapping (a path stays whole, to copy)
+    and no markup (a file named ``[draft].csv`` keeps its brackets)."""
+    typer.echo(message, err=True)
+
+
 class UserError(Exception):
     """A mistake in the user's input (file, option, value): reported as one line, exit code 2."""
 

@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import UserError, check_output_file, compile_note, user_errors
+from ._common import UserError, check_output_file, compile_note, say, user_errors
 
 
 class InputFormat(str, Enum):
@@ -360,17 +360,15 @@ def extract(
             write_features(out, results, ps.names, fmt=fmt.value)
         except OSError as exc:
             raise UserError(f"{out}: cannot write ({exc.strerror or exc})") from None
-        Console(stderr=True).print(
-            f"{len(results)} profiles from {input} ({ps.fmt}, {ps.units}) → {out} in {wall:.2f} s"
-        )
+        say(f"{len(results)} profiles from {input} ({ps.fmt}, {ps.units}) → {out} in {wall:.2f} s")
         _summary(results, Console(stderr=True), f"weldgroove extract --method {method.value}")
         hint = _mirror_hint(fx, ps.profiles, results, mirror)
         if hint:
-            Console(stderr=True).print(hint)
+            say(hint)
         if plot is not None:
             max_abs = getattr(getattr(fx, "params", None), "max_abs_mm", 1.0e4)
             n = _plot(ps.profiles, results, ps.names, plot, plot_limit, float(max_abs))
-            Console(stderr=True).print(f"{n} plots in {plot}")
+            say(f"{n} plots in {plot}")
 
 
 def evaluate(
@@ -456,7 +454,7 @@ def evaluate(
                 fx = _build(name, model, groove.name, False, settings)
             except UserError as exc:
                 if every and name == "derivative":
-                    Console(stderr=True).print(f"skipping {name}: {exc}")
+                    say(f"skipping {name}: {exc}")
                     continue
                 raise
             fx_groove = getattr(getattr(fx, "groove", None), "name", None)
@@ -473,7 +471,7 @@ def evaluate(
             summary["methods"][name] = m  # type: ignore[index]
             all_results[name] = results
             write_features(out / f"features_{name}.csv", results, ids)
-            Console(stderr=True).print(
+            say(
                 f"{name}: inner mean {m['inner']['mean_mm']:.3f} mm, p95 {m['inner']['p95_mm']:.3f}"
                 f" mm; all mean {m['all']['mean_mm']:.3f} mm; wrong-ok "
                 f"{m['wrong_ok_rate']:.2%}; ok {m['ok_rate']:.1%}"
@@ -503,14 +501,14 @@ def evaluate(
                 method_extra=method_extra,
                 title=f"weldgroove evaluate {data.name}",
             )
-            Console(stderr=True).print(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")
+            say(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")
             return
 
         path = out / "metrics.json"
         from ..evaluate.metrics import json_safe
 
         path.write_text(json.dumps(json_safe(summary), indent=2) + "\n")
-        Console(stderr=True).print(f"wrote {path}")
+        say(f"wrote {path}")
 
 
 def import_(
@@ -559,8 +557,6 @@ def import_(
         import shlex
         import sys
 
-        from rich.console import Console
-
         from ..grooves import GROOVES
         from ..io.importing import import_labelled, read_poses
         from ..io.profiles import ProfileFileError, read_features
@@ -606,7 +602,7 @@ def import_(
             left.append(f"{summary.n_incomplete} with a point left empty")
         for st, c in sorted(summary.n_status.items(), key=lambda kv: -kv[1]):
             left.append(f"{c} with status {st} (not reviewed: --any-status imports them)")
-        Console(stderr=True).print(
+        say(
             f"{summary.n_written} labelled {groove_type} profiles of {len(ps.profiles)} from "
             f"{input} ({ps.units}; labels {summary.label_units}) → {out}"
             + (f"; left out: {', '.join(left)}" if left else "")
