@@ -187,7 +187,7 @@ def demo(
         methods = ["cnn", "cnn-only"] + ([] if no_ransac else ["ransac"])
         compile_note()
         results = _run_methods(ds.profiles, methods, net, "tjoint", seed)
-        console.print("timing the stages on 300 profiles …")
+        typer.echo("timing the stages on 300 profiles …")
         b = run_bench(
             ds.profiles,
             model_name=model,
@@ -227,10 +227,10 @@ def demo(
         table.add_row("all sections (inner, all points)", *overall)
         console.print(table)
         counts = {k: {s: c for s, c in m[k]["status_counts"].items() if c} for k in m}
-        console.print(f"statuses: {counts}")
-        console.print(_demo_seam(ds, results["cnn"], out / "seam.csv"))
-        console.print(format_bench(b))
-        console.print(
+        typer.echo(f"statuses: {counts}")
+        typer.echo(_demo_seam(ds, results["cnn"], out / "seam.csv"))
+        typer.echo(format_bench(b))
+        typer.echo(
             f"report: {out / 'report.md'}\nmetrics: {out / 'metrics.json'}\n"
             f"figures: {', '.join(sorted(p.name for p in out.glob('*.png')))}\n"
             f"data: {path}\ndone in {time.perf_counter() - t0:.0f} s"
