@@ -372,6 +372,8 @@ def _default_split_seed(
     (so that this run validates on profiles no run of its chain trained on), else the run's own
     ``seed``; warns where part of the validation set may still be training profiles of the
     chain."""
+    from rich.markup import escape
+
     files = source_files(source)
     if parent is None:
         return args.seed
@@ -414,9 +416,10 @@ def _default_split_seed(
             + (f" (split seed {seeds[0]})" if len(files) == 1 else "")
             + ": this run validates on profiles no run of its chain trained on",
             soft_wrap=True,
+            markup=False,
         )
     for w in warnings:
-        console.print(f"[yellow]warning:[/] {w}", soft_wrap=True)
+        console.print(f"[yellow]warning:[/] {escape(w)}", soft_wrap=True)
     return seeds[0] if len(seeds) == 1 else seeds
 
 
@@ -556,7 +559,9 @@ def train(
         initial_val = float(resume_ckpt.get("initial_val_mm", math.nan))
         console.print(
             f"resuming {out} after epoch {start_epoch} (best {best_val:.3f} mm at epoch "
-            f"{best_epoch + 1})"
+            f"{best_epoch + 1})",
+            soft_wrap=True,
+            markup=False,
         )
     else:
         initial_val = evaluate(model, val_x, val_y, enc.scale_mm, inner)["mean_mm"]
