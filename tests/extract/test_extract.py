@@ -764,3 +764,24 @@ def test_cli_says_when_a_scan_reads_better_mirrored(tmp_path, groove):
     rows = (tmp_path / "g.csv").read_text().splitlines()[1:]
     assert r.exit_code == 0 and sum(row.split(",")[1] == "ok" for row in rows) >= 10
     assert "with --mirror" not in r.output
+
+
+def test_cli_messages_keep_long_paths_and_brackets_whole(tmp_path, groove):
+    """The one-line messages name input and output as given: a long path is not wrapped across
+    lines and brackets in it are not read as markup (rich dropped '[x]' from such a path)."""
+    from typer.testing import CliRunner
+
+    from weldgroove.cli import app
+
+    _, p = groove
+    where = tmp_path / ("a-rather-long-folder-name-for-scans-of-the-night-shift " * 2).strip()
+    where = where / "run [x]"
+    where.mkdir(parents=True)
+    src = where / "scan [2].npy"
+    np.save(src, np.array([p, p]))
+    out = where / "features [2].csv"
+    r = CliRunner().invoke(app, ["extract", str(src), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    lines = r.stderr.splitlines()
+    assert f"2 profiles from {src} (npy, mm) → {out} in" in lines[0], lines[0]
+    assert out.is_file()
