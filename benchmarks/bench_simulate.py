@@ -6,7 +6,7 @@ spikes). The run goes through ``generate_dataset`` exactly as ``weldgroove simul
 building, Embree, labelling, shard files and the final assembly are all inside the timing.
 
     python benchmarks/bench_simulate.py                 # 2000 profiles, 1 and 2 workers
-    python benchmarks/bench_simulate.py --n 10000       # the target: <= 60 s on 2 cores
+    python benchmarks/bench_simulate.py --n 10000       # the target: <= 60 s on 2 cores
     python benchmarks/bench_simulate.py --stages 200    # per-stage breakdown in one process
 
 Prints wall time, profiles/s, the 2-worker speed-up, and the machine's load average (the timings

@@ -6,8 +6,8 @@ Usage: python benchmarks/results_table.py [OUT_DIR]   (default results/)
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from pathlib import Path
 
 SETS = (
@@ -28,6 +28,8 @@ def _mm(v: float | None) -> str:
 
 
 def main(out: Path) -> None:
+    if not out.is_dir():
+        raise SystemExit(f"error: {out} is not a directory of <set>/metrics.json results")
     print(
         "| set | method | inner mean | inner p95 | all mean | ok | ok: inner mean "
         "| ok: inner p95 | wrong-ok |"
@@ -54,4 +56,8 @@ def main(out: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1] if len(sys.argv) > 1 else "results"))
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument(
+        "out", nargs="?", default="results", help="results directory (default results/)"
+    )
+    main(Path(ap.parse_args().out))

@@ -258,9 +258,11 @@ class ExtractorParams:
             unknown = sorted(set(given) - known)
             if unknown:
                 where = "correction." if owner is CorrectionParams else ""
+                extra = " (and correction: a mapping of CorrectionParams fields)"
                 raise ValueError(
                     f"unknown setting {where + unknown[0]!r}; {owner.__name__} has "
                     + ", ".join(sorted(known))
+                    + (extra if owner is cls else "")
                 )
         return cls(correction=CorrectionParams(**corr), **d)
 

@@ -628,6 +628,11 @@ def test_settings_from_a_mapping_or_a_yaml_file(tmp_path):
         with pytest.raises(ValueError) as exc:
             load_params(f)
         assert says in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
+    f.write_text("max_apex_gap: 3\n")
+    with pytest.raises(
+        ValueError, match=r"\(and correction: a mapping of CorrectionParams fields\)"
+    ):
+        load_params(f)
 
 
 def test_cli_params_option(tmp_path, groove):
