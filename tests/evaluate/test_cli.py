@@ -108,3 +108,36 @@ def test_bench_without_data_simulates_the_models_groove_type():
     r = runner.invoke(app, ["bench", "--model", "vgroove-v1", "--n", "5", "--no-ransac"])
     assert r.exit_code == 0, r.output
     assert "simulate vgroove test profiles" in r.output and "extract" in r.output
+
+
+def test_bad_options_and_outputs_leave_nothing_behind(scan, tmp_path):
+    """One-line errors (exit 2) that write nothing: evaluate with a model that does not load
+    leaves no folder; extract to a pipe or a device is refused up front, the pipe left as it was;
+    a --groove-type that is not the model's, or not a groove type, is refused; a symbolic link
+    is written through."""
+    import os
+    import stat
+
+    def err(args):
+        r = runner.invoke(app, [*map(str, args), "--no-progress"])
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        return r.exit_code, lines
+
+    deep = tmp_path / "a" / "b" / "ev"
+    code, lines = err(["evaluate", scan, "--out", deep, "--model", "no-such-model"])
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), lines
+    assert not (tmp_path / "a").exists()
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    code, lines = err(["extract", scan, "--out", fifo])
+    assert code == 2 and "is not a regular file" in lines[0], lines
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    code, lines = err(["extract", scan, "--out", tmp_path / "f.csv", "--groove-type", "vgroove"])
+    assert code == 2 and "--groove-type vgroove: the model 'tjoint-v1' is for tjoint" in lines[0]
+    code, lines = err(["extract", scan, "--out", tmp_path / "f.csv", "--groove-type", "butt"])
+    assert code == 2 and "choose one of tjoint, vgroove" in lines[0], lines
+    assert not (tmp_path / "f.csv").exists()
+    link = tmp_path / "link.csv"
+    link.symlink_to("features.csv")
+    r = runner.invoke(app, ["extract", str(scan), "--out", str(link), "--no-progress"])
+    assert r.exit_code == 0 and link.is_symlink() and (tmp_path / "features.csv").is_file()

@@ -258,3 +258,30 @@ def test_open_path_says_why_and_how_to_close_it(scan):
     assert res.exit_code == 0, out
     assert "(open path: φ in meta/phi_deg covers 180°, less than 350°; --closed fits" in out
     assert "ends lie" not in out
+
+
+def test_a_dataset_pose_with_nan_is_left_out_and_named(scan):
+    """A profile whose stored pose holds NaN cannot be placed in the world: it is left out of the
+    fit, and the output says which (a --poses file with NaN is refused instead)."""
+    _, pose, _ = _arrays(scan)
+    pose = pose.copy()
+    pose[[5, 40]] = np.nan
+    src = _copy(scan, "nan_pose.h5", pose=pose)
+    res, out = _seam(src, "--out", scan["dir"] / "nan_pose.csv", "--no-progress")
+    assert res.exit_code == 0, out
+    assert "note: 2 ok or low_confidence profiles have a pose with NaN" in " ".join(out.split())
+    assert "(rows 5, 40)" in out
+    assert _used(out) == (117, N), out  # 119 of 120 before
+
+
+def test_profiles_out_of_scan_order_are_refused(scan):
+    """A profile file shuffled with its poses (no φ to check) would give a path zigzagging round
+    the joint: consecutive poses far apart against their nearest neighbours is refused."""
+    profiles, pose, _ = _arrays(scan)
+    order = np.random.default_rng(3).permutation(N)
+    prof, poses = _profile_file(scan, "shuffled.npy", profiles[order])
+    np.save(poses, pose[order])
+    out = scan["dir"] / "shuffled.csv"
+    res, said = _seam(prof, "--poses", poses, "--out", out, "--no-progress")
+    assert res.exit_code == 2 and "the profiles are not in scan order" in said, said
+    assert not out.exists()

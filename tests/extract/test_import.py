@@ -297,13 +297,16 @@ def test_import_leaves_out_unreviewed_rows_and_vendor_no_point_values(tmp_path, 
     ds = load_dataset(out)
     assert list(ds.meta["profile_id"]) == ["scan_a", "scan_d", "scan_e", "scan_f"]
     assert np.isnan(ds.profiles[0, :5]).all() and np.isfinite(ds.profiles[0, 5:20]).all()
-    r = CliRunner().invoke(
-        app, ["import", str(src), "--labels", str(lab), "--out", str(out), "--any-status"]
-    )
+    args = ["import", str(src), "--labels", str(lab), "--out", str(out), "--any-status"]
+    r = CliRunner().invoke(app, args)  # the file exists: refused, and left as it was
+    assert r.exit_code == 2 and f"--out {out} exists; pass --overwrite" in r.stderr
+    assert len(load_dataset(out)) == 4
+    r = CliRunner().invoke(app, [*args, "--overwrite"])
     assert r.exit_code == 0 and "6 labelled tjoint profiles of 6" in " ".join(r.output.split())
     # labels in µm
     um = _labels_csv(tmp_path / "um.csv", truth, IDS, scale=1e3)
     args = ["import", str(src), "--labels", str(um), "--out", str(out), "--label-units", "um"]
+    args.append("--overwrite")
     r = CliRunner().invoke(app, args)
     assert r.exit_code == 0, r.output
     np.testing.assert_allclose(load_dataset(out).features, truth, atol=1e-4)
@@ -313,7 +316,9 @@ def test_import_leaves_out_unreviewed_rows_and_vendor_no_point_values(tmp_path, 
     cells = row.split(",")
     cells[6], cells[7] = "-99999", "-99999"  # P3
     mark.write_text(head + "\n" + ",".join(cells) + "\n")
-    code, lines = _invoke_error(["import", str(src), "--labels", str(mark), "--out", str(out)])
+    code, lines = _invoke_error(
+        ["import", str(src), "--labels", str(mark), "--out", str(out), "--overwrite"]
+    )
     assert (
         code == 2
         and "P3 of profile 'scan_a' is [-99999.0, -99999.0]: a 'no value' mark?" in (lines[0])

@@ -132,3 +132,48 @@ def test_arrays_of_the_wrong_shape_or_type_are_refused(tmp_path):
         f["pose"] = np.array([b"x"] * 3)
     with pytest.raises(DatasetError, match="'pose' holds"):
         load_dataset(q)
+
+
+def test_missing_attributes_groups_and_point_counts_are_refused(tmp_path):
+    """A file that lacks an attribute the reader needs, holds a group where an array belongs, or
+    more or fewer points a row than it names gets a DatasetError naming it (not a KeyError)."""
+    cases = {
+        "no groove_type attribute": lambda f: f.attrs.__delitem__("groove_type"),
+        "'profiles' is a group": lambda f: (f.__delitem__("profiles"), f.create_group("profiles")),
+        "'features' holds 4 points a row, point_names 5": lambda f: (
+            f.__setitem__("f4", f["features"][:, :4]),
+            f.__delitem__("features"),
+            f.move("f4", "features"),
+        ),
+        "schema_version 'abc' is not a version number": lambda f: f.attrs.__setitem__(
+            "schema_version", "abc"
+        ),
+    }
+    for i, (says, damage) in enumerate(cases.items()):
+        p = tmp_path / f"bad{i}.h5"
+        _write(p, [_rows(3)])
+        with h5py.File(p, "a") as f:
+            damage(f)
+        with pytest.raises(DatasetError, match=says):
+            load_dataset(p)
+        with pytest.raises(DatasetError, match=says):
+            read_attrs(p)
+
+
+def test_writers_write_through_a_link_and_refuse_a_device(tmp_path):
+    """The atomic rename into place would swap a symbolic link for a file and remove a device or
+    pipe: a link's target is written (the link kept), a FIFO is refused and left as it was."""
+    import os
+    import stat
+
+    target = tmp_path / "real.h5"
+    link = tmp_path / "link.h5"
+    link.symlink_to(target.name)
+    _write(link, [_rows(2)])
+    assert link.is_symlink() and target.is_file() and len(load_dataset(link)) == 2
+    fifo = tmp_path / "pipe.h5"
+    os.mkfifo(fifo)
+    with pytest.raises(ValueError, match="is not a regular file"):
+        _write(fifo, [_rows(2)])
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.h5", "pipe.h5", "real.h5"]

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import typer
 
+from ..io.paths import output_target
+
 
 def say(message: str) -> None:
     """One line of information on stderr, as written: no wrapping (a path stays whole, to copy)
@@ -40,7 +42,9 @@ def user_errors() -> Iterator[None]:
 
 def check_output_file(out: Path, source: Path | None, what: str, option: str = "--out") -> None:
     """Refuse an output path (``option``) that is the input file (``source``, if any), a
-    directory or a path below a file (``what``: the file to write)."""
+    directory, a path below a file, or an existing name that is not a regular file (a device or
+    pipe, which the writers' rename into place would replace; ``what``: the file to write). A
+    symbolic link is fine: the writers write its target."""
     if (
         source is not None
         and out.exists()
@@ -50,6 +54,19 @@ def check_output_file(out: Path, source: Path | None, what: str, option: str = "
         raise UserError(f"{option} {out} is the input file; name another file for the {what}")
     if out.is_dir():
         raise UserError(f"{option} {out} is a directory; name the {what} file to write")
+    above = next((a for a in out.parents if a.exists()), None)
+    if above is not None and not above.is_dir():
+        raise UserError(f"{option} {out}: {above} is a file, not a folder")
+    try:
+        output_target(out)
+    except (ValueError, IsADirectoryError) as exc:
+        raise UserError(f"{option} {exc}") from None
+
+
+def check_output_dir(out: Path, option: str = "--out") -> None:
+    """Refuse an output folder (``option``) that is a file or lies below one."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{option} {out} is a file; name a folder to write into")
     above = next((a for a in out.parents if a.exists()), None)
     if above is not None and not above.is_dir():
         raise UserError(f"{option} {out}: {above} is a file, not a folder")

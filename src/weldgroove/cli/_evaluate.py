@@ -12,6 +12,7 @@ from typing import Any
 
 import typer
 
+from ..io.paths import output_target
 from ._common import UserError, check_output_file, compile_note, user_errors
 from ._extract import (
     _PARAMS_HELP,
@@ -541,6 +542,13 @@ def seam(
                 f"{data}: all {int(fin.sum())} profiles have the same pose{same}: no scan to "
                 "follow; give each profile's pose T_world_sensor with --poses POSES.npy"
             )
+        jumps = _order_jumps(scan.pose[fin, :3, 3])
+        if jumps > 3.0:
+            raise UserError(
+                f"{data}: consecutive poses lie {jumps:.0f} times farther apart than each pose's "
+                "nearest neighbour (median): the profiles are not in scan order (a seam path "
+                "follows them in the order given)"
+            )
         if scan.groove_type is not None and groove_type not in (None, scan.groove_type):
             raise UserError(f"{data}: a {scan.groove_type} dataset, --groove-type is {groove_type}")
         groove = scan.groove_type or groove_type
@@ -599,6 +607,14 @@ def seam(
                 + (f" ({no_pose} {fitted} without a finite pose)" if no_pose else "")
                 + f"; {_status_reasons(results, ~usable)}"
             )
+        no_pose = np.flatnonzero(valid & ~fin)
+        if len(no_pose):
+            first = ", ".join(str(i) for i in no_pose[:5]) + (" …" if len(no_pose) > 5 else "")
+            typer.echo(
+                f"note: {len(no_pose)} {fitted} profiles have a pose with NaN or infinite values "
+                f"and are left out (rows {first})",
+                err=True,
+            )
         typer.echo(f"fitting the seam path to {int(usable.sum())} profiles …", err=True)
         try:
             path = fit_seam(world, valid=valid, closed=closed, spacing_mm=spacing)
@@ -650,6 +666,25 @@ def seam(
             typer.echo(f"wrote {plot}")
 
 
+def _order_jumps(origins) -> float:
+    """Median over a scan's profiles of the step to the next sensor origin over the distance to
+    the nearest other origin: about 1 in scan order (2 where a loop's steps are even), far more
+    when the order is shuffled. 0 for fewer than 8 distinct origins."""
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    t = np.asarray(origins, float)
+    if len(t) < 8 or len(np.unique(t.round(6), axis=0)) < 8:
+        return 0.0
+    nn, _ = cKDTree(t).query(t, k=2)
+    near = nn[:, 1]
+    step = np.linalg.norm(np.diff(t, axis=0), axis=1)
+    ok = (near[:-1] > 0) & (step > 0)
+    if ok.sum() < 8:
+        return 0.0
+    return float(np.median(step[ok] / near[:-1][ok]))
+
+
 #: Stations farther than this from a measured profile are counted in the seam summary, mm.
 _FAR_MM = 10.0
 
@@ -659,6 +694,7 @@ def _write_seam(path, out: Path) -> None:
     import numpy as np
 
     cols = path.as_table()
+    out = output_target(out)  # a link's target; never a device or pipe (checked up front)
     out.parent.mkdir(parents=True, exist_ok=True)
     part = out.with_name(out.name + ".part")  # a complete file or none
     try:

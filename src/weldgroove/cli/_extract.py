@@ -12,7 +12,14 @@ from typing import Annotated
 
 import typer
 
-from ._common import UserError, check_output_file, compile_note, say, user_errors
+from ._common import (
+    UserError,
+    check_output_dir,
+    check_output_file,
+    compile_note,
+    say,
+    user_errors,
+)
 
 
 class InputFormat(str, Enum):
@@ -309,7 +316,12 @@ def extract(
     invalid_value: InvalidValueOpt = None,
     units: UnitsOpt = ProfileUnits.auto,
     mirror: bool = typer.Option(False, "--mirror", help=_MIRROR_HELP),
-    groove_type: str = typer.Option("tjoint", "--groove-type", help="For the baselines."),
+    groove_type: str | None = typer.Option(
+        None,
+        "--groove-type",
+        help="tjoint or vgroove, for the baselines (default: the dataset's, else tjoint); the CNN "
+        "methods take the model's, and refuse another.",
+    ),
     params: Path | None = typer.Option(None, "--params", help=_PARAMS_HELP),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
@@ -330,8 +342,8 @@ def extract(
                 f"--out {out}: cannot tell the feature format from the suffix "
                 f"{out.suffix or '(none)'!r}; name a .csv, .jsonl or .json file, or give --format"
             )
-        if plot is not None and plot.exists() and not plot.is_dir():
-            raise UserError(f"--plot {plot} is a file; name a directory for the plots")
+        if plot is not None:
+            check_output_dir(plot, "--plot")
         ps = _read(
             input,
             input_format.value,
@@ -345,8 +357,19 @@ def extract(
             raise UserError(
                 f"--params sets the CNN methods' extractor; --method {method.value} has its own"
             )
-        fx = _build(method.value, model, groove_type, mirror, settings)
+        from ..grooves import GROOVES
+
+        if groove_type is not None and groove_type not in GROOVES:
+            raise UserError(f"--groove-type {groove_type!r}: choose one of {', '.join(GROOVES)}")
+        fx = _build(
+            method.value, model, groove_type or ps.groove_type or "tjoint", mirror, settings
+        )
         fx_groove = getattr(getattr(fx, "groove", None), "name", None)
+        if groove_type is not None and fx_groove is not None and groove_type != fx_groove:
+            raise UserError(
+                f"--groove-type {groove_type}: the model {model!r} is for {fx_groove} (give "
+                "--model for the groove, e.g. vgroove-v1)"
+            )
         if ps.groove_type is not None and fx_groove is not None and ps.groove_type != fx_groove:
             what = (
                 f"the model {model!r} is for {fx_groove}"
@@ -393,6 +416,7 @@ def evaluate(
     Example: weldgroove evaluate data/tjoint-test.h5 --method cnn --method cnn-only --out results/test
     """
     with user_errors():
+        import numpy as np
         from rich.console import Console
 
         from ..evaluate.metrics import method_metrics, results_arrays
@@ -401,9 +425,8 @@ def evaluate(
 
         console = Console(stderr=True, quiet=not progress)
         settings = load_params_option(params)
-        if out.exists() and not out.is_dir():
-            raise UserError(f"--out {out} is a file; evaluate writes a directory of results")
-        if not wrong_mm > 0:
+        check_output_dir(out)
+        if not 0 < wrong_mm < math.inf:
             raise UserError(f"--wrong-mm must be a positive distance in mm, got {wrong_mm}")
         if data.suffix.lower() not in (".h5", ".hdf5") and data.is_file():
             raise UserError(
@@ -419,7 +442,17 @@ def evaluate(
         profiles, truth = ps.profiles, ps.features
         if limit is not None:
             profiles, truth = profiles[:limit], truth[:limit]
-        groove = get_groove(ps.groove_type or "tjoint")
+        try:
+            groove = get_groove(ps.groove_type or "tjoint")
+        except ValueError as exc:
+            raise UserError(f"{data}: {exc}") from None
+        if truth.shape[1:] != (groove.num_points, 2):
+            raise UserError(
+                f"{data}: ground truth 'features' has shape {truth.shape}, a {groove.name} "
+                f"dataset needs ({len(truth)}, {groove.num_points}, 2)"
+            )
+        if not np.isfinite(truth).all(axis=(1, 2)).any():
+            raise UserError(f"{data}: no profile has a complete ground truth (all 'features' NaN)")
         every = EvalMethod.all in method
         methods = (
             ["cnn-only", "cnn", "ransac", "ransac-conventional", "derivative"]
@@ -438,17 +471,9 @@ def evaluate(
                     ids = [v.decode() if isinstance(v, bytes) else str(v) for v in raw]
         except OSError:
             pass
-        out.mkdir(parents=True, exist_ok=True)
-        summary: dict[str, object] = {
-            "data": str(data),
-            "n_profiles": len(profiles),
-            "groove_type": groove.name,
-            "point_names": list(groove.point_names),
-            "model": model,
-            "extractor_params": None if settings is None else settings.to_dict(),
-            "methods": {},
-        }
-        all_results = {}
+        # Every extractor is built (and its model checked against the data) before anything is
+        # written: a bad --model leaves no folder behind.
+        extractors = {}
         for name in methods:
             try:
                 fx = _build(name, model, groove.name, False, settings)
@@ -463,6 +488,19 @@ def evaluate(
                     f"{model}: a {fx_groove!r} model cannot be evaluated on {data}, a "
                     f"{groove.name!r} dataset"
                 )
+            extractors[name] = fx
+        out.mkdir(parents=True, exist_ok=True)
+        summary: dict[str, object] = {
+            "data": str(data),
+            "n_profiles": len(profiles),
+            "groove_type": groove.name,
+            "point_names": list(groove.point_names),
+            "model": model,
+            "extractor_params": None if settings is None else settings.to_dict(),
+            "methods": {},
+        }
+        all_results = {}
+        for name, fx in extractors.items():
             results, wall = _run(fx, profiles, f"evaluate ({name})", console)
             pred, statuses = results_arrays(results)
             m = method_metrics(pred, truth, statuses, groove.point_names, groove.inner, wrong_mm)
@@ -544,6 +582,7 @@ def import_(
     max_gap: float = typer.Option(
         25.0, "--max-label-gap", help="Refuse a label point farther than this from its profile, mm."
     ),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
 ) -> None:
     """Make a dataset file from your own labelled scans, for evaluate and train.
 
@@ -567,6 +606,8 @@ def import_(
             raise UserError(f"--max-label-gap must be a positive distance in mm, got {max_gap}")
         check_output_file(out, input, "dataset")
         check_output_file(out, labels, "dataset")
+        if out.exists() and not overwrite:
+            raise UserError(f"--out {out} exists; pass --overwrite to replace it")
         ps = _read(
             input,
             input_format.value,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import UserError, user_errors
+from ._common import UserError, check_output_file, user_errors
 
 
 class _Groove(str, Enum):
@@ -22,7 +22,7 @@ class _Scan(str, Enum):
 
 def simulate(
     out: Path = typer.Option(..., "--out", "-o", help="Output dataset file (.h5)."),
-    n: int = typer.Option(1000, "--n", min=1, help="Number of profiles."),
+    n: int = typer.Option(1000, "--n", min=1, max=10_000_000, help="Number of profiles."),
     groove: _Groove = typer.Option(_Groove.tjoint, "--groove", help="Groove type."),
     workers: int = typer.Option(1, "--workers", "-w", min=1, help="Worker processes."),
     seed: int = typer.Option(
@@ -75,6 +75,7 @@ def simulate(
             cfg = load_config(distribution, config, preset, overrides)
         except ConfigError as exc:
             raise UserError(str(exc)) from None
+        check_output_file(out, None, "dataset")
         before = out.stat().st_mtime_ns if out.exists() else None
         with Progress(
             "[progress.description]{task.description}",
@@ -142,6 +143,7 @@ def show(
         fig = plot_profile(ds, 0)
         if out.suffix.lower() not in (".png", ".pdf", ".svg"):
             raise UserError(f"--out {out}: name a .png, .pdf or .svg file")
+        check_output_file(out, file, "image")
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=150, bbox_inches="tight")
         typer.echo(f"wrote {out}")
@@ -160,6 +162,9 @@ def info(file: Path = typer.Argument(..., help="Dataset file (.h5).")) -> None:
             f"{file}: schema v{a['schema_version']}, {len(ds)} profiles x {ds.profiles.shape[1]} points"
         )
         typer.echo(f"groove {ds.groove_type} ({', '.join(ds.point_names)}); scanner {ds.spec.name}")
+        if len(ds) == 0:
+            typer.echo("no profiles: nothing else to summarise")
+            return
         if cfg.get("source") == "weldgroove import":
             typer.echo(
                 f"created {a.get('created')} by weldgroove {a.get('version')}; imported from "

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sensor import ScannerSpec
+from .paths import output_target
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -118,7 +119,12 @@ def _open(path: Path):
 def _check(path: Path, f) -> int:
     if "schema_version" not in f.attrs:
         raise DatasetError(path, "no schema_version attribute: not a weldgroove dataset")
-    ver = int(f.attrs["schema_version"])
+    try:
+        ver = int(f.attrs["schema_version"])
+    except (TypeError, ValueError):
+        raise DatasetError(
+            path, f"schema_version {f.attrs['schema_version']!r} is not a version number"
+        ) from None
     if ver != SCHEMA_VERSION:
         raise DatasetError(
             path, f"schema version {ver}, this reader knows version {SCHEMA_VERSION}"
@@ -126,6 +132,12 @@ def _check(path: Path, f) -> int:
     for name in _REQUIRED:
         if name not in f:
             raise DatasetError(path, f"missing dataset {name!r}")
+    for name in _ARRAYS:
+        if name in f and not hasattr(f[name], "dtype"):
+            raise DatasetError(path, f"{name!r} is a group, not a dataset")
+    for key in ("groove_type", "point_names", "scanner"):
+        if key not in f.attrs:
+            raise DatasetError(path, f"no {key} attribute: not a weldgroove dataset")
     n = int(f.attrs.get("n", f["profiles"].shape[0]))
     for name in _ARRAYS:
         if name in f and f[name].shape[0] != n:
@@ -185,6 +197,12 @@ def _decode_attrs(path: Path, f) -> dict:
         out["config"] = json.loads(out.get("config", "{}"))
     except (KeyError, ValueError, TypeError) as exc:
         raise DatasetError(path, f"bad file attributes: {exc}") from None
+    k = len(out["point_names"])
+    for name in ("features", "features_derivative"):
+        if name in f and f[name].shape[1] != k:
+            raise DatasetError(
+                path, f"dataset {name!r} holds {f[name].shape[1]} points a row, point_names {k}"
+            )
     out["schema_version"] = int(out["schema_version"])
     out["n"] = int(out.get("n", f["profiles"].shape[0]))
     return out
@@ -306,6 +324,7 @@ class DatasetWriter:
 
     def __enter__(self) -> DatasetWriter:
         h5py = _h5py()
+        self.path = output_target(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(
             prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent

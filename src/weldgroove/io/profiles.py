@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 
 from ..features import GrooveFeatures
+from .paths import output_target
 
 __all__ = [
     "FORMATS",
@@ -1196,6 +1197,7 @@ def write_features(
     if any(len(r.points) != k for r in results):
         raise ValueError("results with different numbers of points cannot share a feature file")
     cols = feature_columns(k)
+    path = output_target(path)
     tmp = path.with_name(path.name + ".part")
     try:
         _write_rows(tmp, fmt, cols, names, results)
