@@ -141,3 +141,19 @@ def test_bad_options_and_outputs_leave_nothing_behind(scan, tmp_path):
     link.symlink_to("features.csv")
     r = runner.invoke(app, ["extract", str(scan), "--out", str(link), "--no-progress"])
     assert r.exit_code == 0 and link.is_symlink() and (tmp_path / "features.csv").is_file()
+
+
+def test_evaluate_refuses_a_file_without_ground_truth(scan, tmp_path):
+    """Every true point NaN: nothing to compare against, refused before any folder is made."""
+    import shutil
+
+    import h5py
+
+    src = tmp_path / "nan_truth.h5"
+    shutil.copy(scan, src)
+    with h5py.File(src, "r+") as f:
+        f["features"][...] = np.nan
+    out = tmp_path / "ev"
+    r = runner.invoke(app, ["evaluate", str(src), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 2 and "no profile has a complete ground truth" in r.stderr, r.output
+    assert not out.exists()
