@@ -109,7 +109,7 @@ def test_cli_refuses_a_bad_config_in_one_line_and_writes_nothing(tmp_path):
         res = runner.invoke(app, ["simulate", "--n", "5", "--out", str(out), "--config", str(bad)])
         lines = [ln for ln in res.output.splitlines() if ln.strip()]
         assert res.exit_code == 2, res.output
-        assert len(lines) == 1 and lines[0].startswith(f"error: config key {key!r}"), res.output
+        assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: config key {key!r}"), lines
         assert not out.exists() and not (tmp_path / "x.h5.parts").exists()
 
 

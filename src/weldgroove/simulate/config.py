@@ -623,9 +623,11 @@ def load_config(
         raise ConfigError(f"unknown distribution {distribution!r}; known: {', '.join(names)}")
     text = resources.files("weldgroove").joinpath("configs", f"{distribution}.yaml").read_text()
     data = _read_yaml(text, f"configs/{distribution}.yaml")
+    user, where = None, ""
     if config_file is not None:
         text, where = _config_text(config_file)
-        data = _merge_layer(data, _read_yaml(text, where))
+        user = _read_yaml(text, where)
+        data = _merge_layer(data, user)
     if preset is not None:
         if preset not in PRESETS:
             raise ConfigError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
@@ -635,7 +637,22 @@ def load_config(
     try:
         return GeneratorConfig(**data)
     except ValidationError as exc:
-        raise ConfigError(config_error_message(exc)) from None
+        msg = config_error_message(exc)
+        err = exc.errors()[0]
+        loc = tuple(err.get("loc", ()))
+        cause = (err.get("ctx") or {}).get("error")
+        if isinstance(cause, _KeyError):
+            loc = (*loc, *str(cause.key).split("."))
+        if user is not None and _holds(user, loc):
+            msg = f"{where}: {msg}"  # the user's file set the offending key
+        raise ConfigError(msg) from None
+
+
+def _holds(data: object, loc: tuple) -> bool:
+    """Whether the nested mapping ``data`` sets the key path ``loc`` (or its first part)."""
+    if not loc or not isinstance(data, dict) or loc[0] not in data:
+        return False
+    return len(loc) == 1 or not isinstance(data[loc[0]], dict) or _holds(data[loc[0]], loc[1:])
 
 
 def config_error_message(exc: ValidationError) -> str:
