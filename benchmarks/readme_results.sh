@@ -36,4 +36,6 @@ weldgroove demo --out "$out/demo" | tee "$out/demo.txt"
 # the demo joint's seam path from the ok profiles alone, against the demo's (ok + low_confidence)
 weldgroove seam "$out/demo/joint_scan.h5" --only-ok --out "$out/demo/seam_only_ok.csv" \
   --no-progress 2>&1 | tail -n 3 | tee "$out/demo_seam_only_ok.txt"
+python benchmarks/seam_sources.py "$out/demo/joint_scan.h5" | tee "$out/demo_seam_sources.txt"
+python benchmarks/resample_check.py "$out/demo/joint_scan.h5" | tee "$out/resample_check.txt"
 python benchmarks/bench_simulate.py --n 10000 --workers 2 1 | tee "$out/bench_simulate.txt"
