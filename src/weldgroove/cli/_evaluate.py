@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 import time
@@ -128,6 +129,12 @@ def bench(
                 ds = load_dataset(path)
             except DatasetError as exc:
                 raise UserError(str(exc)) from None
+        if len(ds.profiles) < n:
+            typer.echo(
+                f"note: {data} holds {len(ds.profiles)} profiles: the correction and the whole "
+                f"extraction are timed on those, the network on {n} passes",
+                err=True,
+            )
         try:
             result = run_bench(
                 ds.profiles[:n],
@@ -488,7 +495,11 @@ def seam(
         from ..features import Status
         from ..seam import fit_seam, path_deviation, to_world
 
+        if not math.isfinite(spacing):
+            raise UserError(f"--spacing must be a finite step in mm, got {spacing}")
         check_output_file(out, data, "seam path")
+        if out.suffix.lower() != ".csv":
+            raise UserError(f"--out {out}: the seam path is written as CSV; name a .csv file")
         check_output_file(out, poses, "seam path")
         settings = load_params_option(params)
         if settings is not None and not method.startswith("cnn"):

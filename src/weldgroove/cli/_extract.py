@@ -509,11 +509,15 @@ def evaluate(
             summary["methods"][name] = m  # type: ignore[index]
             all_results[name] = results
             write_features(out / f"features_{name}.csv", results, ids)
-            say(
-                f"{name}: inner mean {m['inner']['mean_mm']:.3f} mm, p95 {m['inner']['p95_mm']:.3f}"
-                f" mm; all mean {m['all']['mean_mm']:.3f} mm; wrong-ok "
-                f"{m['wrong_ok_rate']:.2%}; ok {m['ok_rate']:.1%}"
-            )
+            if m["inner"]["n"] == 0:
+                counts = ", ".join(f"{c} {k}" for k, c in m["status_counts"].items() if c)
+                say(f"{name}: no points placed on any of {len(results)} profiles ({counts})")
+            else:
+                say(
+                    f"{name}: inner mean {m['inner']['mean_mm']:.3f} mm, p95 "
+                    f"{m['inner']['p95_mm']:.3f} mm; all mean {m['all']['mean_mm']:.3f} mm; "
+                    f"wrong-ok {m['wrong_ok_rate']:.2%}; ok {m['ok_rate']:.1%}"
+                )
 
         if report:
             from ..evaluate.report import write_report
@@ -606,6 +610,8 @@ def import_(
             raise UserError(f"--max-label-gap must be a positive distance in mm, got {max_gap}")
         check_output_file(out, input, "dataset")
         check_output_file(out, labels, "dataset")
+        if out.suffix.lower() not in (".h5", ".hdf5"):
+            raise UserError(f"--out {out}: a dataset is an HDF5 file; name a .h5 file")
         if out.exists() and not overwrite:
             raise UserError(f"--out {out} exists; pass --overwrite to replace it")
         ps = _read(

@@ -48,6 +48,7 @@ def simulate(
     phi_end: float | None = typer.Option(None, "--phi-end", help="Sector end, degrees."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
     keep_parts: bool = typer.Option(False, "--keep-parts", help="Keep the shard folder."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
 ) -> None:
     """Simulate laser line scans of weld grooves into an HDF5 dataset.
 
@@ -75,6 +76,8 @@ def simulate(
             cfg = load_config(distribution, config, preset, overrides)
         except ConfigError as exc:
             raise UserError(str(exc)) from None
+        if out.suffix.lower() not in (".h5", ".hdf5"):
+            raise UserError(f"--out {out}: a dataset is an HDF5 file; name a .h5 file")
         check_output_file(out, None, "dataset")
         before = out.stat().st_mtime_ns if out.exists() else None
         with Progress(
@@ -82,6 +85,7 @@ def simulate(
             BarColumn(),
             MofNCompleteColumn(),
             TimeRemainingColumn(),
+            disable=not progress,
         ) as bar:
             task = bar.add_task(f"simulate {out.name}", total=n)
 

@@ -108,12 +108,46 @@ def _open(path: Path):
         raise DatasetError(path, "no such file")
     if path.is_dir():
         raise DatasetError(path, "is a directory, not a dataset file")
+    kind = _not_hdf5(path)
+    if kind:
+        raise DatasetError(
+            path,
+            f"{kind}, not an HDF5 file: this needs a dataset file (.h5, made by `weldgroove "
+            "simulate`, or by `weldgroove import` from a profile file and its labels)",
+        )
     try:
         return h5py.File(path, "r")
     except OSError as exc:
         raise DatasetError(
             path, f"not a readable HDF5 file (truncated or corrupted?): {exc}"
         ) from None
+
+
+def _not_hdf5(path: Path) -> str:
+    """What a file that is not HDF5 looks like ('' when it is HDF5, or cannot be read: h5py's
+    own error says more then)."""
+    try:
+        if _h5py().is_hdf5(str(path)):
+            return ""
+        with open(path, "rb") as f:
+            head = f.read(512)
+    except OSError:
+        return ""
+    if not head:
+        return "an empty file"
+    if head.startswith(b"\x93NUMPY"):
+        return "a .npy array"
+    if head.startswith(b"\x1f\x8b"):
+        return "gzip-compressed"
+    if head.startswith(b"PK\x03\x04"):
+        return "a zip archive (a spreadsheet?)"
+    if head.startswith(b"\x89HDF"):
+        return "an HDF5 signature but an unreadable file"
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError:
+        return "binary data of another kind"
+    return "a text file (a CSV?)"
 
 
 def _check(path: Path, f) -> int:

@@ -82,6 +82,13 @@ def read_poses(path: str | os.PathLike, n: int) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise ProfileFileError(f"{path}: no such file")
+    with open(path, "rb") as f:
+        magic = f.read(6)
+    if magic != b"\x93NUMPY":
+        raise ProfileFileError(
+            f"{path}: not a .npy file: poses are read from an (N, 4, 4) array saved with "
+            "numpy.save (np.save('poses.npy', poses))"
+        )
     try:
         arr = np.load(path, allow_pickle=False)
     except (ValueError, EOFError, OSError) as exc:

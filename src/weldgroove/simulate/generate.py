@@ -462,8 +462,11 @@ def generate_dataset(
         want = json.loads(json.dumps(_file_config(config, seed, plan), sort_keys=True))
         try:
             have = read_attrs(out)["config"]
-        except DatasetError:
-            have = None
+        except DatasetError as exc:
+            raise GenerationError(
+                f"{out} exists and is not a dataset this reader can open ({exc.reason}); "
+                "pass --overwrite to replace it"
+            ) from None
         if have == want:
             if progress:
                 progress(n, n)
