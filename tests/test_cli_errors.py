@@ -37,6 +37,14 @@ CASES = [
     ),
     (["seam", "{d}/scan.h5", "--out", "{d}/path.json"], "written as CSV; name a .csv file"),
     (
+        ["extract", "{d}/scan.h5", "--input-format", "csv-long", "--out", "{d}/f.csv"],
+        "scan.h5: an HDF5 file, not a CSV text file",
+    ),
+    (
+        ["extract", "{d}/arr.npy", "--input-format", "csv-wide", "--out", "{d}/f.csv"],
+        "arr.npy: a .npy array, not a CSV text file",
+    ),
+    (
         ["seam", "{d}/scan.h5", "--out", "{d}/path.csv", "--spacing", "inf"],
         "--spacing must be a finite step",
     ),

@@ -1104,7 +1104,12 @@ def load_params(path: str | Path) -> ExtractorParams:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ValueError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ValueError(f"{at}: not a readable YAML file ({problem})") from None
+    except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not a readable YAML file ({str(exc).splitlines()[0]})") from None
     if isinstance(data, dict):
         # PyYAML reads YAML 1.1, where 1e6 (no decimal point or no exponent sign) is a string

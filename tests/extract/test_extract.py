@@ -621,7 +621,7 @@ def test_settings_from_a_mapping_or_a_yaml_file(tmp_path):
         ("max_apex_gap: 3\n", "cell.yaml: unknown setting 'max_apex_gap'; ExtractorParams has"),
         ("correction: {max_shift: 3}\n", "unknown setting 'correction.max_shift'"),
         ("max_apex_gap_mm: -3\n", "cell.yaml: ExtractorParams.max_apex_gap_mm must be"),
-        ("[1, 2\n", "cell.yaml: not a readable YAML file"),
+        ("[1, 2\n", "cell.yaml:2:1: not a readable YAML file"),
         ("- 1\n", "cell.yaml: extractor settings must be a mapping"),
     ):
         f.write_text(text)

@@ -274,6 +274,9 @@ def _preamble(path: Path, raw, start: bytes, pos: list[int]) -> _Text:
         raise ProfileFileError(
             f"{path}: a ZIP archive (an Excel workbook?), not a text file; save it as CSV"
         )
+    for magic, what in ((b"\x89HDF", "an HDF5 file"), (b"\x93NUM", "a .npy array")):
+        if start == magic:
+            raise ProfileFileError(f"{path}: {what}, not a CSV text file")
     notes: list[str] = []
     n = 0
     sep = None
