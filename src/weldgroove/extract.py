@@ -1099,9 +1099,11 @@ def load_params(path: str | Path) -> ExtractorParams:
     """
     import yaml
 
+    from ._yaml import safe_load
+
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = safe_load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ValueError(f"{path}: no such file") from None
     except yaml.YAMLError as exc:

@@ -622,6 +622,10 @@ def test_settings_from_a_mapping_or_a_yaml_file(tmp_path):
         ("correction: {max_shift: 3}\n", "unknown setting 'correction.max_shift'"),
         ("max_apex_gap_mm: -3\n", "cell.yaml: ExtractorParams.max_apex_gap_mm must be"),
         ("[1, 2\n", "cell.yaml:2:1: not a readable YAML file"),
+        (
+            "max_bead_rms_mm: 0.05\nmin_coverage: 0.3\nmax_bead_rms_mm: 0.07\n",
+            "cell.yaml:3:1: not a readable YAML file (the key 'max_bead_rms_mm' is given twice",
+        ),
         ("- 1\n", "cell.yaml: extractor settings must be a mapping"),
     ):
         f.write_text(text)

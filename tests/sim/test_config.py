@@ -127,3 +127,11 @@ def test_cli_refuses_a_bad_config_in_one_line_and_writes_nothing(tmp_path):
 def test_plausible_configs_are_accepted(over):
     """Values the sampler and the geometry handle exactly are not refused."""
     load_config("train", overrides=over)
+
+
+def test_a_key_given_twice_is_refused_with_its_line(tmp_path):
+    """PyYAML would keep the last of two equal keys; a settings file that repeats one is refused."""
+    f = tmp_path / "twice.yaml"
+    f.write_text("reflection:\n  speckle_scale: 1.0\n  ghost_gain: 2.0\n  speckle_scale: 3.0\n")
+    with pytest.raises(ConfigError, match=r"twice\.yaml:4:3: .*'speckle_scale' is given twice"):
+        load_config("test", f)

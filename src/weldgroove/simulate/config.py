@@ -35,6 +35,7 @@ from pydantic import (
     model_validator,
 )
 
+from .._yaml import safe_load
 from ..geometry.tjoint import (
     MIN_FOLD_MARGIN,
     _fold,
@@ -548,7 +549,7 @@ def yaml_error(where: str, exc: Exception) -> str:
 
 def _read_yaml(text: str, where: str) -> dict:
     try:
-        data = yaml.safe_load(text) or {}
+        data = safe_load(text) or {}
     except yaml.YAMLError as exc:
         raise ConfigError(yaml_error(where, exc)) from None
     if not isinstance(data, dict):
