@@ -54,9 +54,7 @@ def check_output_file(out: Path, source: Path | None, what: str, option: str = "
         raise UserError(f"{option} {out} is the input file; name another file for the {what}")
     if out.is_dir():
         raise UserError(f"{option} {out} is a directory; name the {what} file to write")
-    above = next((a for a in out.parents if a.exists()), None)
-    if above is not None and not above.is_dir():
-        raise UserError(f"{option} {out}: {above} is a file, not a folder")
+    _refuse_below_a_file(out, option)
     try:
         output_target(out)
     except (ValueError, IsADirectoryError) as exc:
@@ -67,6 +65,10 @@ def check_output_dir(out: Path, option: str = "--out") -> None:
     """Refuse an output folder (``option``) that is a file or lies below one."""
     if out.exists() and not out.is_dir():
         raise UserError(f"{option} {out} is a file; name a folder to write into")
+    _refuse_below_a_file(out, option)
+
+
+def _refuse_below_a_file(out: Path, option: str) -> None:
     above = next((a for a in out.parents if a.exists()), None)
     if above is not None and not above.is_dir():
         raise UserError(f"{option} {out}: {above} is a file, not a folder")
